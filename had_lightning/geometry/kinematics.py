@@ -39,7 +39,7 @@ def forward_kinematics(
     num_joints = local_rotations.shape[-3]
     if len(parents) != num_joints:
         raise ValueError(f"{len(parents)} parents for {num_joints} joints")
-    offsets = offsets.to(local_rotations).expand(*local_rotations.shape[:-2])
+    offsets = offsets.to(local_rotations).expand(*local_rotations.shape[:-2], 3)
     rotations: list[torch.Tensor] = []
     positions: list[torch.Tensor] = []
     for j in range(num_joints):

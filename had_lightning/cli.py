@@ -1,0 +1,80 @@
+"""``python -m had_lightning <command>``: the one entry point.
+
+Heavy imports (Lightning, ~6 s) happen inside the commands that need them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _data_prepare(args: argparse.Namespace) -> int:
+    from .data.cache import ReaderOptions, format_summary, load_manifest, prepare
+    from .data.datamodule import DataConfig
+    from .data.splits import load_split
+
+    defaults = DataConfig()
+    sources = [Path(s) for s in (args.source or defaults.sources)]
+    out = Path(args.out or defaults.cache_dir)
+    report = prepare(
+        sources, out, load_split(args.split or defaults.split),
+        ReaderOptions(fps=args.fps, smplh_model=args.smplh, mappings=args.mapping or []),
+        progress=not args.quiet,
+    )
+    print(f"converted {report.converted}, reused {report.reused}, failed {len(report.failed)} -> {out}")
+    print(format_summary(load_manifest(out)))
+    if report.failed:
+        print("skipped files:", file=sys.stderr)
+        for entry in report.failed:
+            print(f"  {entry.error}", file=sys.stderr)
+    if not report.usable:
+        print("error: nothing converted", file=sys.stderr)
+        return 1
+    if args.strict and report.failed:
+        return 1
+    return 0
+
+
+def _data_info(args: argparse.Namespace) -> int:
+    from .data.cache import format_summary, load_manifest
+    from .data.datamodule import DataConfig
+
+    cache = Path(args.cache or DataConfig().cache_dir)
+    try:
+        manifest = load_manifest(cache)
+    except FileNotFoundError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    print(f"{cache} (split {manifest.get('split', '?')})")
+    print(format_summary(manifest))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m had_lightning", description=__doc__.splitlines()[0])
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    data = commands.add_parser("data", help="prepare and inspect the motion cache")
+    data_commands = data.add_subparsers(dest="data_command", required=True)
+    prep = data_commands.add_parser("prepare", help="convert motion files into the cache")
+    prep.add_argument("--source", action="append", help="folder of BVH/AMC/AMASS files (repeatable; default: bundled CMU data)")
+    prep.add_argument("--out", help="cache folder (default: cache/bundled)")
+    prep.add_argument("--split", help="split file (default: configs/data/splits/bundled.yaml)")
+    prep.add_argument("--smplh", help="SMPL-H model .npz, needed for AMASS files")
+    prep.add_argument("--fps", type=float, help="override every file's frame rate")
+    prep.add_argument("--mapping", action="append", help="YAML skeleton mapping for another skeleton (repeatable)")
+    prep.add_argument("--strict", action="store_true", help="exit non-zero if any file failed")
+    prep.add_argument("--quiet", action="store_true", help="no progress bar")
+    prep.set_defaults(func=_data_prepare)
+    info = data_commands.add_parser("info", help="print the cache's summary")
+    info.add_argument("--cache", help="cache folder (default: cache/bundled)")
+    info.set_defaults(func=_data_info)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    return int(args.func(args) or 0)

@@ -1,0 +1,131 @@
+"""Datasets over a prepared cache: random N-frame training crops, whole takes for evaluation."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from ..geometry import rot6d_to_matrix
+from .cache import load_manifest
+from .features import SequenceFeatures, sequence_features
+
+
+class SkeletonPolicy(str, Enum):
+    """Which rest skeleton turns rotations into positions (ground truth and prediction alike)."""
+
+    canonical = "canonical"  # the protocol's rule: one body for every take (mean of training takes)
+    per_sequence = "per_sequence"  # each take's own retargeted skeleton
+
+
+@dataclass
+class Normalizer:
+    """Per-feature mean/std of the 132-d target over the training split (protocol.md)."""
+
+    mean: torch.Tensor  # (132,)
+    std: torch.Tensor  # (132,)
+
+    def normalize(self, x: torch.Tensor) -> torch.Tensor:
+        return (x - self.mean.to(x)) / self.std.to(x)
+
+    def denormalize(self, x: torch.Tensor) -> torch.Tensor:
+        return x * self.std.to(x) + self.mean.to(x)
+
+
+class MotionCache:
+    """A prepared dataset folder (see ``cache.py``), loaded once into memory."""
+
+    def __init__(self, root: str | Path, skeleton: SkeletonPolicy = SkeletonPolicy.canonical) -> None:
+        self.root = Path(root)
+        self.manifest = load_manifest(self.root)
+        self.policy = SkeletonPolicy(skeleton)
+        skel_path = self.root / "skeleton.npz"
+        if not skel_path.exists():
+            raise FileNotFoundError(f"{self.root}: no skeleton.npz (the split has no training takes?)")
+        with np.load(skel_path) as z:
+            self.offsets = torch.from_numpy(z["offsets"]).double()  # (22, 3) canonical skeleton
+        with np.load(self.root / "stats.npz") as z:
+            self.normalizer = Normalizer(torch.from_numpy(z["mean"]), torch.from_numpy(z["std"]))
+        self._features: dict[str, SequenceFeatures] = {}
+
+    def takes(self, split: str) -> list[dict]:
+        return [e for e in self.manifest["takes"] if e.get("file") and e["split"] == split]
+
+    def features(self, entry: dict) -> SequenceFeatures:
+        """The take's sparse input, target and world positions (cached after the first call)."""
+        take = entry["take"]
+        if take not in self._features:
+            with np.load(self.root / entry["file"]) as z:
+                rot = rot6d_to_matrix(torch.from_numpy(z["local_rot6d"]).double())  # (T, 22, 3, 3)
+                trans = torch.from_numpy(z["root_translation"]).double()
+                own = torch.from_numpy(z["offsets"]).double()
+            offsets = self.offsets if self.policy is SkeletonPolicy.canonical else own
+            self._features[take] = sequence_features(take, rot, trans, offsets)
+        return self._features[take]
+
+    def split_features(self, split: str) -> list[SequenceFeatures]:
+        return [self.features(e) for e in self.takes(split)]
+
+    def skeleton_for(self, take: str) -> torch.Tensor:
+        """(22, 3) offsets that evaluation must use for this take."""
+        if self.policy is SkeletonPolicy.canonical:
+            return self.offsets
+        entry = next(e for e in self.manifest["takes"] if e["take"] == take)
+        with np.load(self.root / entry["file"]) as z:
+            return torch.from_numpy(z["offsets"]).double()
+
+
+class CropDataset(Dataset):
+    """Random ``window``-frame crops of the training takes (shorter takes are dropped).
+
+    Crops are a pure function of (seed, epoch, index), so a resumed or multi-process run
+    sees exactly the crops an uninterrupted single-process run sees. Takes are drawn in
+    proportion to the number of crops they hold.
+    """
+
+    def __init__(self, sequences: list[SequenceFeatures], window: int, samples_per_epoch: int, seed: int = 0):
+        self.sequences = [s for s in sequences if s.num_frames >= window]
+        if not self.sequences:
+            raise ValueError(f"no training take has {window} frames")
+        self.window = window
+        self.samples_per_epoch = samples_per_epoch
+        self.seed = seed
+        self.epoch = 0
+        starts = np.array([s.num_frames - window + 1 for s in self.sequences], dtype=np.float64)
+        self._weights = starts / starts.sum()
+        self._starts = starts.astype(np.int64)
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = int(epoch)
+
+    def __len__(self) -> int:
+        return self.samples_per_epoch
+
+    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+        rng = np.random.default_rng([self.seed, self.epoch, index])
+        k = int(rng.choice(len(self.sequences), p=self._weights))
+        start = int(rng.integers(self._starts[k]))
+        seq = self.sequences[k]
+        window = slice(start, start + self.window)
+        return {
+            "sparse": seq.sparse[window],  # (N, 54)
+            "motion": seq.rot6d[window],  # (N, 132), not normalised
+            "positions": seq.positions[window],  # (N, 22, 3)
+        }
+
+
+class SequenceDataset(Dataset):
+    """Whole takes, one item each, for the protocol's evaluation loop."""
+
+    def __init__(self, sequences: list[SequenceFeatures]):
+        self.sequences = sequences
+
+    def __len__(self) -> int:
+        return len(self.sequences)
+
+    def __getitem__(self, index: int) -> SequenceFeatures:
+        return self.sequences[index]

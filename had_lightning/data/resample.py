@@ -1,0 +1,80 @@
+"""Bring a take to the protocol's 60 fps."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+
+from ..geometry import slerp_matrix
+from .motion import MocapError, Motion22
+
+TARGET_FPS = 60.0
+#: Below this a source is too coarse to invent 60 fps motion from (and is likely a
+#: mistyped header); such a file is refused rather than interpolated.
+MIN_SOURCE_FPS = 20.0
+#: A rate within this relative distance of 60 or 120 fps counts as exactly that rate
+#: (headers say 0.0083333 s).
+_RATE_TOLERANCE = 1e-3
+
+
+def resample(motion: Motion22, target_fps: float = TARGET_FPS) -> Motion22:
+    """Motion22 at any rate -> Motion22 at ``target_fps``.
+
+    120 fps sources keep every second frame (the protocol's rule); a source already at
+    the target rate is returned as is; any other rate is slerped (rotations) and
+    linearly interpolated (translation) onto the new time grid.
+    """
+    fps = float(motion.fps)
+    if not math.isfinite(fps) or fps < MIN_SOURCE_FPS:
+        raise MocapError(motion.source_path, f"frame rate {fps:g} fps cannot be resampled to {target_fps:g} fps "
+                         f"(need at least {MIN_SOURCE_FPS:g}); override it with --fps if the header is wrong")
+    if abs(fps - target_fps) <= _RATE_TOLERANCE * target_fps:
+        return _with(motion, motion.local_rotations, motion.root_translation, target_fps)
+    if abs(fps - 2 * target_fps) <= _RATE_TOLERANCE * 2 * target_fps:
+        return _with(motion, motion.local_rotations[::2], motion.root_translation[::2], target_fps)
+    if motion.num_frames < 2:
+        raise MocapError(motion.source_path, "a single frame cannot be resampled")
+    duration = (motion.num_frames - 1) / fps
+    times = np.arange(0.0, duration + 1e-9, 1.0 / target_fps)
+    position = times * fps
+    lower = np.minimum(np.floor(position).astype(np.int64), motion.num_frames - 2)
+    weight = position - lower
+    rot = torch.from_numpy(motion.local_rotations)
+    w = torch.from_numpy(weight)[:, None].expand(-1, rot.shape[1])
+    new_rot = slerp_matrix(rot[lower], rot[lower + 1], w).numpy()
+    trans = motion.root_translation
+    new_trans = trans[lower] * (1 - weight[:, None]) + trans[lower + 1] * weight[:, None]
+    return _with(motion, new_rot, new_trans, target_fps)
+
+
+def _with(motion: Motion22, rotations: np.ndarray, translation: np.ndarray, fps: float) -> Motion22:
+    return Motion22(
+        local_rotations=np.ascontiguousarray(rotations),
+        root_translation=np.ascontiguousarray(translation),
+        offsets=motion.offsets,
+        fps=fps,
+        source_path=motion.source_path,
+        meta={**motion.meta, "source_fps": motion.fps},
+    )
+
+
+def drop_synthetic_tpose(motion: Motion22, tolerance_deg: float = 1.0) -> Motion22:
+    """Drop frame 0 when it is a synthetic rest pose that the next frame is not.
+
+    Some CMU conversions start with a T-pose frame (data README, "Traps"): every
+    non-root joint at identity. Motion never does that, so such a frame is removed.
+    """
+    if motion.num_frames < 2:
+        return motion
+    def max_angle(frame: np.ndarray) -> float:
+        cos = (np.trace(frame[1:], axis1=-2, axis2=-1) - 1) / 2
+        return float(np.degrees(np.arccos(np.clip(cos, -1, 1))).max())
+    if max_angle(motion.local_rotations[0]) < tolerance_deg and max_angle(motion.local_rotations[1]) > 5 * tolerance_deg:
+        return Motion22(
+            local_rotations=motion.local_rotations[1:], root_translation=motion.root_translation[1:],
+            offsets=motion.offsets, fps=motion.fps, source_path=motion.source_path,
+            meta={**motion.meta, "dropped_tpose_frame": True},
+        )
+    return motion

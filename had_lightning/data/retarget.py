@@ -1,0 +1,230 @@
+"""Retarget any source skeleton to the protocol's 22-joint tree.
+
+A mapping (``mappings/*.yaml``, or a user's YAML of the same form) names, for each of
+the 22 target joints, the source joint it sits on, or a virtual point rigidly attached
+to a source joint (``{between: [a, b], at: f}``: a fraction f along the rest bone a->b,
+moving with a). The retargeted take then has
+
+* rest offsets: the target joints' positions in the source's rest (T-)pose, so
+  identity rotations are the source's T-pose rest, as in SMPL;
+* global rotations: the mapped source joint's global rotation, *corrected to aim at
+  the target's children*. A source often has joints the target lacks (CMU's
+  ``Neck1``, ``LHipJoint``, a Daz ``lButtock``), so the source rotation alone would
+  point the target bone slightly off. With one child (or all children on one point)
+  we apply the smallest rotation (a swing) that points the bone at the child's true
+  position, keeping the source's twist; with two or more non-collinear children
+  (pelvis) we fit the rotation to all child bones (Kabsch). Leaves keep the source
+  rotation (head and wrist orientations, which are the trackers, are exact).
+
+With the per-sequence skeleton the retargeted joints therefore land on the source
+joints up to bone-length changes inside merged spans (measured in the tests).
+
+Frames: the source world is turned to Z-up by pre-multiplying the root orientation
+and translation (``Y_UP_TO_Z_UP``), which leaves the body frame SMPL's (Y up, facing
++Z), exactly like AMASS.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+from ..geometry import JOINT_NAMES, NUM_JOINTS, PARENTS, Joint, forward_kinematics, global_to_local
+from .motion import MocapError, Motion22, SourceMotion
+
+#: x' = x, y' = -z, z' = y: a Y-up world (BVH, ASF) seen in the Z-up world of AMASS.
+Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
+#: Children closer than this to their parent (metres) do not define a bone direction.
+_MIN_BONE = 1e-4
+
+
+@dataclass(frozen=True)
+class TargetPoint:
+    """Where one target joint sits: on source joint ``attach``, or ``at`` along attach->towards."""
+
+    attach: str
+    towards: str | None = None
+    at: float = 0.0
+
+
+@dataclass(frozen=True)
+class SkeletonMapping:
+    name: str
+    points: dict[str, TargetPoint]  # target joint name -> point
+
+    @property
+    def source_joints(self) -> set[str]:
+        names = {p.attach for p in self.points.values()}
+        names |= {p.towards for p in self.points.values() if p.towards}
+        return names
+
+
+def parse_mapping(data: dict, origin: str = "<mapping>") -> SkeletonMapping:
+    joints = data.get("joints") if isinstance(data, dict) else None
+    if not isinstance(joints, dict):
+        raise MocapError(origin, "a skeleton mapping needs a 'joints:' table of the 22 target joints")
+    missing = [n for n in JOINT_NAMES if n not in joints]
+    unknown = [n for n in joints if n not in JOINT_NAMES]
+    if missing or unknown:
+        raise MocapError(origin, f"mapping must name exactly the 22 joints; missing {missing}, unknown {unknown}")
+    points: dict[str, TargetPoint] = {}
+    for target, spec in joints.items():
+        if isinstance(spec, str):
+            points[target] = TargetPoint(attach=spec)
+        elif isinstance(spec, dict) and "between" in spec:
+            a, b = spec["between"]
+            points[target] = TargetPoint(attach=a, towards=b, at=float(spec.get("at", 0.5)))
+        else:
+            raise MocapError(origin, f"joint {target!r}: expected a source joint name or {{between: [a, b], at: f}}")
+    return SkeletonMapping(name=str(data.get("name", Path(origin).stem)), points=points)
+
+
+def load_mapping(name_or_path: str | Path) -> SkeletonMapping:
+    """A bundled mapping by name (``daz``, ``mb``, ``max``, ``asf``, ``amass``) or a YAML file."""
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml") and path.exists():
+        return parse_mapping(yaml.safe_load(path.read_text()), str(path))
+    try:
+        text = resources.files(__package__).joinpath(f"mappings/{name_or_path}.yaml").read_text()
+    except FileNotFoundError:
+        raise MocapError(str(name_or_path), "no such skeleton mapping (bundled: daz, mb, max, asf, amass)") from None
+    return parse_mapping(yaml.safe_load(text), f"{name_or_path}.yaml")
+
+
+BUNDLED_MAPPINGS = ("daz", "mb", "max", "asf", "amass")
+
+
+def detect_mapping(motion: SourceMotion, extra: list[SkeletonMapping] = ()) -> SkeletonMapping:
+    """The first mapping (user ones first) whose source joints all exist in the skeleton."""
+    names = set(motion.skeleton.names)
+    candidates = list(extra) + [load_mapping(n) for n in BUNDLED_MAPPINGS]
+    if motion.skeleton_kind:
+        candidates.sort(key=lambda m: m.name != motion.skeleton_kind)
+    for mapping in candidates:
+        if mapping.source_joints <= names:
+            return mapping
+    raise MocapError(
+        motion.source_path,
+        "unknown skeleton (no bundled mapping fits its joint names); pass a YAML mapping with --mapping",
+    )
+
+
+def retarget(motion: SourceMotion, mapping: SkeletonMapping | None = None) -> Motion22:
+    """SourceMotion (any skeleton, Y- or Z-up) -> Motion22 on the 22-joint tree, Z-up world."""
+    mapping = mapping or detect_mapping(motion)
+    skel = motion.skeleton
+    missing = sorted(mapping.source_joints - set(skel.names))
+    if missing:
+        raise MocapError(motion.source_path, f"skeleton lacks joints {missing} named by mapping {mapping.name!r}")
+
+    local = torch.from_numpy(np.ascontiguousarray(motion.local_rotations, dtype=np.float64))
+    offsets = torch.from_numpy(np.asarray(skel.offsets, dtype=np.float64))
+    trans = torch.from_numpy(np.asarray(motion.root_translation, dtype=np.float64))
+    # Source FK with the root at its rest position, then the root translation added.
+    posed = forward_kinematics(local, offsets, None, skel.parents)
+    rest = forward_kinematics(torch.eye(3, dtype=torch.float64).expand(1, len(skel.names), 3, 3), offsets, None, skel.parents)
+    root_shift = trans - offsets[0]  # root_translation is the root's world position
+    src_rot, src_pos = posed.rotations, posed.positions + root_shift[:, None, :]
+    src_rest = rest.positions[0]
+
+    index = {n: i for i, n in enumerate(skel.names)}
+    target_rest = torch.zeros(NUM_JOINTS, 3, dtype=torch.float64)
+    target_pos = torch.zeros(local.shape[0], NUM_JOINTS, 3, dtype=torch.float64)
+    target_rot = torch.zeros(local.shape[0], NUM_JOINTS, 3, 3, dtype=torch.float64)
+    for j, name in enumerate(JOINT_NAMES):
+        point = mapping.points[name]
+        a = index[point.attach]
+        rest_a = src_rest[a]
+        rest_p = rest_a if point.towards is None else rest_a + point.at * (src_rest[index[point.towards]] - rest_a)
+        target_rest[j] = rest_p
+        target_rot[:, j] = src_rot[:, a]
+        # A point rigidly attached to joint a moves with a's global rotation.
+        target_pos[:, j] = src_pos[:, a] + (src_rot[:, a] @ (rest_p - rest_a))
+
+    global_rot = _aim_at_children(target_rot, target_pos, target_rest)
+    local22 = global_to_local(global_rot)
+    target_offsets = target_rest.clone()
+    for j, parent in enumerate(PARENTS):
+        if parent >= 0:
+            target_offsets[j] = target_rest[j] - target_rest[parent]
+    root_world = target_pos[:, Joint.pelvis]
+    target_offsets[Joint.pelvis] = 0.0  # the pelvis rests at the origin; translation carries it
+
+    if motion.up_axis.lower() == "y":
+        turn = torch.from_numpy(Y_UP_TO_Z_UP)
+        local22[:, Joint.pelvis] = turn @ local22[:, Joint.pelvis]
+        root_world = root_world @ turn.T
+    elif motion.up_axis.lower() != "z":
+        raise MocapError(motion.source_path, f"unsupported up axis {motion.up_axis!r} (expected y or z)")
+
+    return Motion22(
+        local_rotations=local22.numpy(),
+        root_translation=root_world.numpy(),
+        offsets=target_offsets.numpy(),
+        fps=motion.fps,
+        source_path=motion.source_path,
+        meta={"mapping": mapping.name},
+    )
+
+
+def _children(joint: int) -> list[int]:
+    return [c for c, p in enumerate(PARENTS) if p == joint]
+
+
+def _aim_at_children(rot: torch.Tensor, pos: torch.Tensor, rest: torch.Tensor) -> torch.Tensor:
+    """Correct (T, 22, 3, 3) global rotations so each bone points at its child's position."""
+    out = rot.clone()
+    for j in range(NUM_JOINTS):
+        rest_vecs, live_vecs = [], []
+        for c in _children(j):
+            v = rest[c] - rest[j]
+            if torch.linalg.norm(v) > _MIN_BONE:
+                rest_vecs.append(v)
+                live_vecs.append(pos[:, c] - pos[:, j])
+        if not rest_vecs:
+            continue  # a leaf of the 22-tree: keep the source rotation
+        rest_dirs = torch.stack(rest_vecs)  # (C, 3)
+        if len(rest_vecs) >= 2 and _non_collinear(rest_dirs):
+            out[:, j] = _kabsch(rest_dirs, torch.stack(live_vecs, dim=1))
+        else:
+            predicted = (rot[:, j] @ rest_dirs[0])  # (T, 3) where the source rotation points it
+            out[:, j] = _swing(predicted, live_vecs[0]) @ rot[:, j]
+    return out
+
+
+def _non_collinear(vectors: torch.Tensor) -> bool:
+    unit = vectors / torch.linalg.norm(vectors, dim=-1, keepdim=True)
+    cross = torch.linalg.cross(unit[:, None, :].expand(-1, len(unit), -1), unit[None].expand(len(unit), -1, -1))
+    return bool(torch.linalg.norm(cross, dim=-1).max() > 0.1)
+
+
+def _kabsch(rest: torch.Tensor, live: torch.Tensor) -> torch.Tensor:
+    """Rotation R (T, 3, 3) minimising sum |R rest_c - live_c|^2; rest (C, 3), live (T, C, 3)."""
+    h = rest.T[None] @ live  # (T, 3, 3): sum_c rest_c live_c^T
+    u, _, vh = torch.linalg.svd(h)
+    d = torch.sign(torch.linalg.det(vh.transpose(-1, -2) @ u.transpose(-1, -2)))
+    fix = torch.diag_embed(torch.stack([torch.ones_like(d), torch.ones_like(d), d], dim=-1))
+    return vh.transpose(-1, -2) @ fix @ u.transpose(-1, -2)
+
+
+def _swing(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """The smallest rotation (T, 3, 3) turning direction a (T, 3) onto direction b (T, 3)."""
+    a = a / torch.linalg.norm(a, dim=-1, keepdim=True).clamp_min(1e-12)
+    b = b / torch.linalg.norm(b, dim=-1, keepdim=True).clamp_min(1e-12)
+    v = torch.linalg.cross(a, b, dim=-1)
+    c = (a * b).sum(-1)
+    vx = torch.zeros(*v.shape[:-1], 3, 3, dtype=v.dtype)
+    vx[..., 0, 1], vx[..., 0, 2] = -v[..., 2], v[..., 1]
+    vx[..., 1, 0], vx[..., 1, 2] = v[..., 2], -v[..., 0]
+    vx[..., 2, 0], vx[..., 2, 1] = -v[..., 1], v[..., 0]
+    # Rodrigues in the form R = I + [v] + [v]^2 / (1 + c); directions never flip by ~180 deg
+    # here (a bone's source and true directions differ by a few degrees), but guard anyway.
+    scale = 1.0 / (1.0 + c).clamp_min(1e-6)
+    eye = torch.eye(3, dtype=v.dtype).expand_as(vx)
+    return eye + vx + (vx @ vx) * scale[..., None, None]
