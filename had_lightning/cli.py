@@ -52,6 +52,47 @@ def _data_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _fit(args: argparse.Namespace) -> int:
+    from .config import ConfigError, load_config
+
+    try:
+        cfg = load_config(args.config or [], args.overrides)
+    except ConfigError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    from .training.run import fit
+
+    try:
+        fit(cfg)
+    except ConfigError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _test(args: argparse.Namespace) -> int:
+    from .config import ConfigError
+    from .training.run import find_checkpoint, test
+
+    try:
+        ckpt = Path(args.ckpt) if args.ckpt else find_checkpoint(args.run)
+        test(ckpt, cache_dir=args.cache, split=args.split, out_dir=args.out or args.run,
+             methods=args.method or None)
+    except (ConfigError, FileNotFoundError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _params(args: argparse.Namespace) -> int:
+    from .models import parameter_table
+
+    print("| network (paper size) | parameters |\n|---|---:|")
+    for row in parameter_table():
+        print(f"| {row.name} | {row.params / 1e6:.2f} M |")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m had_lightning", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
@@ -71,6 +112,24 @@ def build_parser() -> argparse.ArgumentParser:
     info = data_commands.add_parser("info", help="print the cache's summary")
     info.add_argument("--cache", help="cache folder (default: cache/bundled)")
     info.set_defaults(func=_data_info)
+
+    fit = commands.add_parser("fit", help="train (default: the HAN-SP/HAN-AP pair on the bundled data)")
+    fit.add_argument("-c", "--config", action="append", help="YAML config file (repeatable, later wins)")
+    fit.add_argument("overrides", nargs="*", help="key=value overrides, e.g. train.max_epochs=5 experiment=paper")
+    fit.set_defaults(func=_fit)
+
+    test = commands.add_parser("test", help="protocol evaluation of a trained run on the test split")
+    where = test.add_mutually_exclusive_group(required=True)
+    where.add_argument("--run", help="run folder (uses checkpoints/best.ckpt)")
+    where.add_argument("--ckpt", help="checkpoint file")
+    test.add_argument("--cache", help="prepared dataset folder (default: the run's)")
+    test.add_argument("--split", default="test", help="split to evaluate (default: test)")
+    test.add_argument("--out", help="where metrics.json/metrics.md go (default: the run folder)")
+    test.add_argument("--method", action="append", help="only these methods (default: all the run has)")
+    test.set_defaults(func=_test)
+
+    params = commands.add_parser("params", help="parameter counts of every network at paper size")
+    params.set_defaults(func=_params)
     return parser
 
 

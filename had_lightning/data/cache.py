@@ -28,12 +28,12 @@ import torch
 
 from ..geometry import MOTION_DIM, matrix_to_rot6d
 from .motion import MocapError, Motion22
-from .resample import drop_synthetic_tpose, resample
+from .resample import joint_jumps, drop_synthetic_tpose, resample
 from .retarget import SkeletonMapping, detect_mapping, load_mapping, retarget
 from .splits import EXCLUDED, SIDES, SplitSpec, assign_sides
 
 #: Bump when the conversion changes, so old cache entries are rebuilt.
-CONVERTER_VERSION = 1
+CONVERTER_VERSION = 2
 MOTION_SUFFIXES = (".bvh", ".amc", ".npz")
 #: Normalisation floor: a 6D component with a smaller spread is treated as constant
 #: (CMU ASF knees have one dof, so parts of their 6D never move).
@@ -53,6 +53,7 @@ class TakeEntry:
     minutes: float = 0.0
     error: str = ""
     note: str = ""
+    max_jump_deg: float = 0.0  # largest joint rotation change between two frames: flags broken files
 
 
 @dataclass
@@ -220,6 +221,7 @@ def prepare(
         entry.source_fps = float(motion.meta.get("source_fps", motion.fps))
         entry.frames = motion.num_frames
         entry.minutes = motion.num_frames / motion.fps / 60.0
+        entry.max_jump_deg = round(float(joint_jumps(motion.local_rotations).max()), 1)
         if motion.meta.get("dropped_tpose_frame"):
             entry.note = "dropped a synthetic T-pose frame 0"
         report.entries.append(entry)

@@ -60,18 +60,29 @@ def _with(motion: Motion22, rotations: np.ndarray, translation: np.ndarray, fps:
     )
 
 
-def drop_synthetic_tpose(motion: Motion22, tolerance_deg: float = 1.0) -> Motion22:
-    """Drop frame 0 when it is a synthetic rest pose that the next frame is not.
+def joint_jumps(rotations: np.ndarray) -> np.ndarray:
+    """(T, J, 3, 3) local rotations -> (T - 1,) largest per-joint angle change (deg) per frame."""
+    rel = np.einsum("tjba,tjbc->tjac", rotations[:-1], rotations[1:])
+    cos = (np.trace(rel, axis1=-2, axis2=-1) - 1) / 2
+    return np.degrees(np.arccos(np.clip(cos, -1, 1))).max(axis=1)
 
-    Some CMU conversions start with a T-pose frame (data README, "Traps"): every
-    non-root joint at identity. Motion never does that, so such a frame is removed.
+
+#: A first frame that jumps more than this to the second is not motion (degrees).
+TPOSE_JUMP_DEG = 15.0
+
+
+def drop_synthetic_tpose(motion: Motion22) -> Motion22:
+    """Drop frame 0 when it is a synthetic rest pose rather than captured motion.
+
+    Some CMU conversions start with a T-pose frame (data README, "Traps"); the
+    MotionBuilder BVHs, for one, put a fixed pose with a few round angles there. It is
+    told apart by the jump to frame 1: more than ``TPOSE_JUMP_DEG`` for some joint and
+    more than 5 times the largest jump of the next two seconds.
     """
-    if motion.num_frames < 2:
+    if motion.num_frames < 3:
         return motion
-    def max_angle(frame: np.ndarray) -> float:
-        cos = (np.trace(frame[1:], axis1=-2, axis2=-1) - 1) / 2
-        return float(np.degrees(np.arccos(np.clip(cos, -1, 1))).max())
-    if max_angle(motion.local_rotations[0]) < tolerance_deg and max_angle(motion.local_rotations[1]) > 5 * tolerance_deg:
+    jumps = joint_jumps(motion.local_rotations[: int(2 * motion.fps) + 2])
+    if jumps[0] > TPOSE_JUMP_DEG and jumps[0] > 5 * jumps[1:].max():
         return Motion22(
             local_rotations=motion.local_rotations[1:], root_translation=motion.root_translation[1:],
             offsets=motion.offsets, fps=motion.fps, source_path=motion.source_path,

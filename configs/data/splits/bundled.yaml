@@ -5,7 +5,8 @@
 #  - takes in the AMASS protocol-1 CMU lists keep their side there: 01_02 is a test take,
 #    01_01, 01_03, 01_05..01_11, 02_*, 05_06, 11_01, 131_01..03 are training takes;
 #  - a take present in two formats is used once: the MotionBuilder BVH copies of 01_01
-#    and 02_01 are excluded, the ASF/AMC originals are kept.
+#    and 02_01 are excluded, the ASF/AMC originals are kept;
+#  - a take whose rotations are broken in the file (see the exclusion reasons) is not used.
 # Ids are file paths relative to the source folder, without extension.
 default: train
 val:
@@ -28,4 +29,5 @@ test:
 exclude:
   cmu/bvh/mb/01_01: the same take as cmu/asfamc/01/01_01 (kept as a cross-check of the two readers)
   cmu/bvh/mb/02_01: the same take as cmu/asfamc/02/02_01
+  cmu/bvh/mb/05_06: its right hip twist flips by ~180 deg between frames (99th-percentile jump 108 deg/frame), a conversion artefact
   cmu/bvh/daz/standard: the Daz skeleton alone, 3 frames of rest pose

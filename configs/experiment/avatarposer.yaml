@@ -1,0 +1,8 @@
+# AvatarPoser (protocol.md): Transformer over a causal 40-frame window; L1 rotation +
+# L1 FK position + 0.02 x L1 global orientation; batch 256, Adam lr 1e-4, halved every 60k steps.
+name: avatarposer
+method: avatarposer
+run_dir: runs/avatarposer
+data: {batch_size: 256}
+train:
+  optim: {optimizer: adam, lr: 1.0e-4, decay_every: 60000, decay_factor: 0.5}

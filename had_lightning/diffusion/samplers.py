@@ -1,0 +1,83 @@
+"""Reverse diffusion with an x0-predicting denoiser: one step, and the plain loop.
+
+The sampler never owns the network: a denoiser is any callable
+``(x_t (B, N, K), t (B,) long, cond (B, N, C)) -> x0_hat (B, N, K)`` with t the ORIGINAL
+training-step index (the respaced schedule's ``timesteps[k]``). Randomness comes only
+from the ``torch.Generator`` passed in.
+"""
+
+from __future__ import annotations
+
+import math
+from enum import Enum
+from typing import Callable
+
+import torch
+from torch import Tensor
+
+from .schedule import NoiseSchedule
+
+Denoiser = Callable[[Tensor, Tensor, Tensor], Tensor]
+
+
+class SamplerKind(str, Enum):
+    ancestral = "ancestral"  # DDPM posterior step with the posterior variance: AGRoL's test-time sampler
+    ddim = "ddim"  # Song et al. 2021; eta = 0 makes it deterministic
+
+
+def gaussian(shape: tuple[int, ...], like: Tensor, generator: torch.Generator) -> Tensor:
+    """N(0, I) of ``shape``, drawn on the generator's device and moved to ``like``'s device and
+    dtype: a CPU generator gives the same numbers whatever device the networks run on."""
+    z = torch.randn(shape, generator=generator, device=generator.device)
+    return z.to(device=like.device, dtype=like.dtype)
+
+
+def model_timesteps(schedule: NoiseSchedule, k: int, like: Tensor) -> Tensor:
+    """(B,) long: the original training index of local step k, for every sample of ``like``."""
+    return torch.full((like.shape[0],), int(schedule.timesteps[k]), dtype=torch.long, device=like.device)
+
+
+def ancestral_step(schedule: NoiseSchedule, x_t: Tensor, x0_hat: Tensor, k: int,
+                   generator: torch.Generator) -> Tensor:
+    """Eq. (2): x_{k-1} ~ N(mu(x_t, x0_hat), sigma_k² I), mu the posterior mean; no noise at k = 0."""
+    post = schedule.posterior(x0_hat, x_t, k)
+    if k == 0:
+        return post.mean
+    return post.mean + torch.exp(0.5 * post.log_variance) * gaussian(tuple(x_t.shape), x_t, generator)
+
+
+def ddim_step(schedule: NoiseSchedule, x_t: Tensor, x0_hat: Tensor, k: int, generator: torch.Generator,
+              eta: float = 0.0) -> Tensor:
+    """DDIM: x_{k-1} = sqrt(ᾱ_prev) x0_hat + sqrt(1 - ᾱ_prev - σ²) eps_hat + σ z.
+
+    eps_hat is the noise implied by x0_hat; σ = eta·sqrt((1-ᾱ_prev)/(1-ᾱ))·sqrt(1-ᾱ/ᾱ_prev).
+    At k = 0, ᾱ_prev = 1 and the step returns x0_hat itself.
+    """
+    abar, abar_prev = float(schedule.alphas_cumprod[k]), float(schedule.alphas_cumprod_prev[k])
+    eps = (x_t - math.sqrt(abar) * x0_hat) / math.sqrt(1 - abar)
+    sigma = eta * math.sqrt((1 - abar_prev) / (1 - abar)) * math.sqrt(1 - abar / abar_prev)
+    mean = math.sqrt(abar_prev) * x0_hat + math.sqrt(max(1 - abar_prev - sigma**2, 0.0)) * eps
+    if sigma == 0.0 or k == 0:
+        return mean
+    return mean + sigma * gaussian(tuple(x_t.shape), x_t, generator)
+
+
+def reverse_step(kind: SamplerKind, schedule: NoiseSchedule, x_t: Tensor, x0_hat: Tensor, k: int,
+                 generator: torch.Generator, eta: float = 0.0) -> Tensor:
+    """One reverse step from local step k to k-1, given the x0 estimate at x_t."""
+    if SamplerKind(kind) is SamplerKind.ddim:
+        return ddim_step(schedule, x_t, x0_hat, k, generator, eta)
+    return ancestral_step(schedule, x_t, x0_hat, k, generator)
+
+
+def sample_loop(denoiser: Denoiser, cond: Tensor, schedule: NoiseSchedule, generator: torch.Generator, *,
+                motion_dim: int, kind: SamplerKind = SamplerKind.ancestral, eta: float = 0.0) -> Tensor:
+    """x_T ~ N(0, I) of shape (B, N, motion_dim), then R = schedule.num_steps reverse steps.
+
+    ``schedule`` is already respaced (NoiseSchedule.respace); returns x_0: (B, N, motion_dim).
+    """
+    x = gaussian((*cond.shape[:-1], motion_dim), cond, generator)  # (B, N, K)
+    for k in reversed(range(schedule.num_steps)):
+        x0_hat = denoiser(x, model_timesteps(schedule, k, x), cond)  # (B, N, K)
+        x = reverse_step(kind, schedule, x, x0_hat, k, generator, eta)
+    return x

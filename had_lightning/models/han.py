@@ -1,0 +1,261 @@
+"""Human Anatomy Network (HAN), Sec. 3.2 and Fig. 2 of the HAD paper.
+
+    x_t, c, t --LSM--> f_L --IFE (Eq. 4)--> f_I --TFP (Eq. 5)--> f_T
+    head SP: x̂ <- f_T          head AP: x̂_upper <- f_I, x̂_lower <- f_T      (Fig. 2b)
+    x̂ (coarse) --HMR (Eqs. 6-11)--> x (final)
+
+Both outputs are x0 estimates (the paper predicts the clean motion, Sec. 3.1); the loss
+supervises both (Eq. 16). Each component is one submodule below, named as in the paper.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+import torch
+from torch import Tensor, nn
+from torch.nn import functional as F
+
+from ..geometry.skeleton import (
+    ARMS,
+    LEGS,
+    LOWER_BODY,
+    MOTION_DIM,
+    SPARSE_DIM,
+    TORSO,
+    UPPER_BODY,
+    joint_feature_index,
+)
+from .blocks import BasicBlock, TimestepEmbedder
+
+
+class HeadKind(str, Enum):
+    sp = "sp"  # Smooth Prediction: everything from f_T
+    ap = "ap"  # Accurate Prediction: upper body from f_I, lower body from f_T
+
+
+def upper_body_feature_mask(motion_dim: int = MOTION_DIM) -> Tensor:
+    """(132,) bool, True on the 6D features of UPPER_BODY: the mask HAD's PMR step takes from AP."""
+    mask = torch.zeros(motion_dim, dtype=torch.bool)
+    mask[joint_feature_index(UPPER_BODY)] = True
+    return mask
+
+
+def _inverse_index(parts: list[list[int]]) -> Tensor:
+    """Permutation that puts cat(parts) back in joint order: cat(...)[..., inverse] is (…, 132)."""
+    order = torch.tensor([i for part in parts for i in part])
+    return torch.argsort(order)
+
+
+@dataclass
+class HANConfig:
+    motion_dim: int = MOTION_DIM  # K = 22 joints x 6D (protocol output)
+    sparse_dim: int = SPARSE_DIM  # C = 3 trackers x 18 (protocol input)
+    frames: int = 196  # N, the paper's window (Sec. 4.3); the time-mixing convs fix it
+    latent_dim: int = 512  # D. Not given in the paper: AGRoL's width, so the two compare block for block
+    # --- Table 2's switches. A disabled component has no parameters and becomes the identity:
+    ife: bool = True  # off: f_I = f_L
+    tfp: bool = True  # off: f_T = f_I (so the AP head reads f_I for both halves, i.e. acts as SP)
+    hmr: bool = True  # off: final = coarse
+    head: HeadKind = HeadKind.sp  # HAN-SP (m_s) or HAN-AP (m_a), Sec. 3.3
+    # Not given in the paper: M. 4 residual blocks. With LSM's block, 3 TFP blocks on
+    # shorter timelines and 3 half-width HMR blocks HAN has 11 blocks, near AGRoL's 12,
+    # but one pass is 0.75 of AGRoL's multiply-adds (747 M vs 990 M per 196-frame
+    # window). Kept modest on purpose: HAD calls a HAN 2*Rp+Ra = 10 times per window at
+    # R=8 (~1.5x AGRoL's 5 calls in compute), 6 times at R=5 (~0.9x). Eq. (4)'s skip is
+    # the block's own residual path (see IterativeFeatureEnhancement).
+    ife_blocks: int = 4
+    # Not given in the paper: S. Only coarser timelines (N/2, N/4, N/8 = 98, 49, 25 frames
+    # at N=196): TFP is there to smooth (Table 2: jitter 8.62 -> 5.88), a scale of 1 would
+    # add a full-rate path. N not divisible by s: average pooling with ceil, the last
+    # window averaging only the frames that exist (F.avg_pool1d(ceil_mode=True)).
+    tfp_scales: tuple[int, ...] = (2, 4, 8)
+    # Not given in the paper: the width of the three HMR encoders. A part carries at most
+    # 8 joints x 6 = 48 numbers, so half of D is ample and each HMR block costs ~1/4 of a
+    # full one.
+    hmr_dim: int = 256
+    # Not given in the paper: HMR predicts a correction added to the coarse x̂ (final =
+    # coarse + HMR(coarse)), not the motion from scratch: HMR "refines" (Sec. 3.2) and the
+    # coarse x̂ is already supervised (Eq. 16), so HMR starts near a good answer.
+    hmr_residual: bool = True
+    # Sinusoid only, like AGRoL (see blocks.TimestepEmbedder); True adds MDM's MLP.
+    time_mlp: bool = False
+
+
+def table2_variants() -> dict[str, dict]:
+    """Table 2's rows as HANConfig overrides. The "w/o IS" rows are the HAN rows trained
+    without L_coarse (Eq. 16): a loss setting, not a network one."""
+    return {
+        "lsm": dict(ife=False, tfp=False, hmr=False, head=HeadKind.sp),
+        "lsm_ife": dict(ife=True, tfp=False, hmr=False, head=HeadKind.sp),
+        "lsm_tfp": dict(ife=False, tfp=True, hmr=False, head=HeadKind.sp),
+        "lsm_ife_tfp_sp": dict(ife=True, tfp=True, hmr=False, head=HeadKind.sp),
+        "lsm_ife_tfp_ap": dict(ife=True, tfp=True, hmr=False, head=HeadKind.ap),
+        "han_sp": dict(ife=True, tfp=True, hmr=True, head=HeadKind.sp),
+        "han_ap": dict(ife=True, tfp=True, hmr=True, head=HeadKind.ap),
+    }
+
+
+@dataclass
+class HANOutput:
+    coarse: Tensor  # (B, N, K) x̂ of the SP/AP head, supervised by L_coarse (Eq. 16)
+    final: Tensor  # (B, N, K) after HMR (= coarse when HMR is off), the x0 estimate
+
+
+class LatentSpaceMapping(nn.Module):
+    """LSM: f_x = FC(x_t), f_c = FC(c), f_L = BasicBlock([f_x, f_c], f_t): (B, N, D).
+
+    The paper concatenates f_t too; a Linear of a concatenation is a sum of Linears, so
+    adding f_t's projection inside the block (AGRoL's way, after a SiLU) is that map.
+    """
+
+    def __init__(self, cfg: HANConfig):
+        super().__init__()
+        d = cfg.latent_dim
+        self.motion_in = nn.Linear(cfg.motion_dim, d)
+        self.sparse_in = nn.Linear(cfg.sparse_dim, d)
+        self.block = BasicBlock(d, cfg.frames, in_dim=2 * d, emb_dim=d)
+
+    def forward(self, x_t: Tensor, cond: Tensor, emb: Tensor) -> Tensor:
+        f = torch.cat([self.motion_in(x_t), self.sparse_in(cond)], dim=-1)  # (B, N, 2D)
+        return self.block(f, emb)  # (B, N, D)
+
+
+class IterativeFeatureEnhancement(nn.Module):
+    """IFE, Eq. (4): f_I^j = f_I^{j-1} + Block(f_I^{j-1}), j = 1..M, f_I^0 = f_L.
+
+    Eq. (4)'s skip is the BasicBlock's own residual path (it returns its input plus its
+    two branches); adding a second skip outside would double the stream each iteration.
+    """
+
+    def __init__(self, cfg: HANConfig):
+        super().__init__()
+        d = cfg.latent_dim
+        self.blocks = nn.ModuleList(BasicBlock(d, cfg.frames, emb_dim=d) for _ in range(cfg.ife_blocks))
+
+    def forward(self, f: Tensor, emb: Tensor) -> Tensor:
+        for block in self.blocks:
+            f = block(f, emb)  # (B, N, D)
+        return f
+
+
+class TemporalFeaturePyramid(nn.Module):
+    """TFP, Eq. (5): f_T = (1/L) sum_i Up_i(Block_i(Down_{s_i}(f_I))), all (B, N, D).
+
+    Down: average pooling over time by s (ceil, so N/s rounds up). Up: an MLP over the
+    time axis, ceil(N/s) -> N -> N frames (Linear, SiLU, Linear), shared by all features.
+    Not given in the paper: the pooling and the MLP's shape (it says "downsampled" and
+    "MLP"); a learned map over time keeps the block's N/s-frame output smooth and costs
+    ~1/3 of a full block per scale.
+    """
+
+    def __init__(self, cfg: HANConfig):
+        super().__init__()
+        d, n = cfg.latent_dim, cfg.frames
+        self.scales = tuple(cfg.tfp_scales)
+        lengths = [math.ceil(n / s) for s in self.scales]
+        self.blocks = nn.ModuleList(BasicBlock(d, m, emb_dim=d) for m in lengths)
+        self.upsample = nn.ModuleList(
+            nn.Sequential(nn.Linear(m, n), nn.SiLU(), nn.Linear(n, n)) for m in lengths
+        )
+
+    def forward(self, f: Tensor, emb: Tensor) -> Tensor:
+        outs = []
+        for s, block, up in zip(self.scales, self.blocks, self.upsample):
+            low = F.avg_pool1d(f.transpose(1, 2), s, s, ceil_mode=True)  # (B, D, ceil(N/s))
+            low = block(low.transpose(1, 2), emb)  # (B, ceil(N/s), D)
+            outs.append(up(low.transpose(1, 2)).transpose(1, 2))  # (B, N, D)
+        return torch.stack(outs).mean(dim=0)  # Eq. (5)
+
+
+class PredictionHead(nn.Module):
+    """Coarse x̂: SP reads f_T for all K features; AP reads f_I for UPPER_BODY's and f_T
+    for LOWER_BODY's (Fig. 2b), merged back into joint order."""
+
+    def __init__(self, cfg: HANConfig):
+        super().__init__()
+        d = cfg.latent_dim
+        self.kind = HeadKind(cfg.head)
+        if self.kind is HeadKind.sp:
+            self.smooth = nn.Linear(d, cfg.motion_dim)
+        else:
+            upper, lower = joint_feature_index(UPPER_BODY), joint_feature_index(LOWER_BODY)
+            self.upper = nn.Linear(d, len(upper))
+            self.lower = nn.Linear(d, len(lower))
+            self.register_buffer("inverse", _inverse_index([upper, lower]), persistent=False)
+
+    def forward(self, f_i: Tensor, f_t: Tensor) -> Tensor:
+        if self.kind is HeadKind.sp:
+            return self.smooth(f_t)  # (B, N, K)
+        parts = torch.cat([self.upper(f_i), self.lower(f_t)], dim=-1)  # (B, N, 78 + 54)
+        return parts[..., self.inverse]  # (B, N, K) in joint order
+
+
+class PartEncoder(nn.Module):
+    """Eqs. (6)-(8): Linear -> BasicBlock -> Linear. (B, N, K_part) -> (B, N, hmr_dim)."""
+
+    def __init__(self, in_dim: int, cfg: HANConfig):
+        super().__init__()
+        h = cfg.hmr_dim
+        self.inp = nn.Linear(in_dim, h)
+        self.block = BasicBlock(h, cfg.frames, emb_dim=cfg.latent_dim)
+        self.out = nn.Linear(h, h)
+
+    def forward(self, x: Tensor, emb: Tensor) -> Tensor:
+        return self.out(self.block(self.inp(x), emb))
+
+
+class HierarchicalMotionRefinement(nn.Module):
+    """HMR, Eqs. (6)-(11): encode torso, arms, legs of x̂ apart; decode each part from its
+    own features and those of the parts nearer the root (torso < arms < legs)."""
+
+    def __init__(self, cfg: HANConfig):
+        super().__init__()
+        h = cfg.hmr_dim
+        self.residual = cfg.hmr_residual
+        parts = [joint_feature_index(p) for p in (TORSO, ARMS, LEGS)]
+        for name, idx in zip(("torso_index", "arms_index", "legs_index"), parts):
+            self.register_buffer(name, torch.tensor(idx), persistent=False)
+        self.register_buffer("inverse", _inverse_index(parts), persistent=False)
+        kt, ka, kl = (len(p) for p in parts)
+        self.torso_encoder = PartEncoder(kt, cfg)  # Eq. (6)
+        self.arms_encoder = PartEncoder(ka, cfg)  # Eq. (7)
+        self.legs_encoder = PartEncoder(kl, cfg)  # Eq. (8)
+        self.torso_fc = nn.Linear(h, kt)  # Eq. (9)
+        self.arms_fc = nn.Linear(2 * h, ka)  # Eq. (10)
+        self.legs_fc = nn.Linear(3 * h, kl)  # Eq. (11)
+
+    def forward(self, coarse: Tensor, emb: Tensor) -> Tensor:
+        f_torso = self.torso_encoder(coarse[..., self.torso_index], emb)  # (B, N, h)
+        f_arms = self.arms_encoder(coarse[..., self.arms_index], emb)  # (B, N, h)
+        f_legs = self.legs_encoder(coarse[..., self.legs_index], emb)  # (B, N, h)
+        x_torso = self.torso_fc(f_torso)  # Eq. (9): (B, N, Kt)
+        x_arms = self.arms_fc(torch.cat([f_torso, f_arms], dim=-1))  # Eq. (10): (B, N, Ka)
+        x_legs = self.legs_fc(torch.cat([f_torso, f_arms, f_legs], dim=-1))  # Eq. (11): (B, N, Kl)
+        refined = torch.cat([x_torso, x_arms, x_legs], dim=-1)[..., self.inverse]  # (B, N, K)
+        return coarse + refined if self.residual else refined
+
+
+class HAN(nn.Module):
+    """forward(x_t (B, N, K), t (B,) long, cond (B, N, C)) -> HANOutput of two (B, N, K) x0 estimates."""
+
+    def __init__(self, cfg: HANConfig):
+        super().__init__()
+        self.config = cfg
+        self.embed = TimestepEmbedder(cfg.latent_dim, mlp=cfg.time_mlp)  # f_t, into every block
+        self.lsm = LatentSpaceMapping(cfg)
+        self.ife = IterativeFeatureEnhancement(cfg) if cfg.ife else None
+        self.tfp = TemporalFeaturePyramid(cfg) if cfg.tfp else None
+        self.head = PredictionHead(cfg)
+        self.hmr = HierarchicalMotionRefinement(cfg) if cfg.hmr else None
+
+    def forward(self, x_t: Tensor, t: Tensor, cond: Tensor) -> HANOutput:
+        emb = self.embed(t)  # (B, D)
+        f_l = self.lsm(x_t, cond, emb)  # (B, N, D)
+        f_i = self.ife(f_l, emb) if self.ife is not None else f_l  # (B, N, D)
+        f_t = self.tfp(f_i, emb) if self.tfp is not None else f_i  # (B, N, D)
+        coarse = self.head(f_i, f_t)  # (B, N, K)
+        final = self.hmr(coarse, emb) if self.hmr is not None else coarse  # (B, N, K)
+        return HANOutput(coarse=coarse, final=final)

@@ -1,0 +1,1 @@
+"""Lightning around the plain networks: modules, the HAD validation callback, fit/test."""

@@ -1,0 +1,24 @@
+"""Training losses, each in one place (protocol.md, "The baselines' recipes"; Eqs. 3, 16)."""
+
+from __future__ import annotations
+
+import torch
+
+from ..geometry import NUM_JOINTS, ROT6D_DIM
+
+
+def per_joint_l2(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """(B, N, 132) x 2 -> scalar: mean over joints and frames of the (non-squared) L2 norm
+    of each joint's 6D error, AGRoL's x0 loss in normalised space (Eq. 3 as the field runs it)."""
+    diff = (pred - target).unflatten(-1, (NUM_JOINTS, ROT6D_DIM))  # (B, N, 22, 6)
+    return torch.linalg.vector_norm(diff, dim=-1).mean()
+
+
+def avatarposer_loss(
+    pred_rot6d: torch.Tensor, gt_rot6d: torch.Tensor, pred_positions: torch.Tensor, gt_positions: torch.Tensor
+) -> torch.Tensor:
+    """L1 on rotations + L1 on FK joint positions + 0.02 x L1 on the global orientation."""
+    rot = (pred_rot6d - gt_rot6d).abs().mean()
+    pos = (pred_positions - gt_positions).abs().mean()
+    root = (pred_rot6d[..., :ROT6D_DIM] - gt_rot6d[..., :ROT6D_DIM]).abs().mean()
+    return rot + pos + 0.02 * root

@@ -1,0 +1,186 @@
+"""LightningModules: the HAN pair (HAD), a single HAN, AGRoL, AGRoL-MLP, AvatarPoser.
+
+The networks are plain modules from ``models``; this file adds only losses, the
+optimiser, and ``predictor(name)``: a callable sparse (B, N, 54) -> 6D (B, N, 132)
+that the protocol's evaluation loop drives (the diffusion ones through ``diffusion``'s
+composite sampler).
+
+Why one run trains the HAN pair: HAD does not retrain anything (Sec. 3.4): it samples
+two independently trained HANs. Training both in one LightningModule, on the same
+batches, with one Adam over the union of their (disjoint) parameters is exactly two
+independent trainings (Adam is per-parameter and the summed loss has block-diagonal
+gradients), at the price of one data pipeline, and it gives the validation callback
+both networks at every epoch. ``method=han_sp`` etc. train one network.
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import replace
+from typing import Callable
+
+import lightning as L
+import torch
+from torch import nn
+
+from ..config import ExperimentConfig, Method, OptimizerKind, to_container
+from ..diffusion import NoiseSchedule, PhasePlan, SamplerConfig, composite_sample
+from ..geometry import MOTION_DIM, forward_kinematics, rot6d_to_matrix
+from ..models import AGRoL, AGRoLMLP, AvatarPoser, HAN, HANOutput, HeadKind, upper_body_feature_mask
+from .losses import avatarposer_loss, per_joint_l2
+
+Predictor = Callable[[torch.Tensor], torch.Tensor]
+
+#: Network names inside a module, used in metric names (val/han_sp/mpjpe, ...).
+DIFFUSION_METHODS = (Method.had, Method.han_sp, Method.han_ap, Method.agrol)
+
+
+def build_networks(cfg: ExperimentConfig) -> nn.ModuleDict:
+    """The networks one ``fit`` of ``cfg.method`` trains, keyed by name."""
+    frames = cfg.data.window  # the time-mixing convs fix N: the data's window rules
+    han = replace(cfg.han, frames=frames)
+    method = Method(cfg.method)
+    if method is Method.had:
+        return nn.ModuleDict({"han_sp": HAN(replace(han, head=HeadKind.sp)), "han_ap": HAN(replace(han, head=HeadKind.ap))})
+    if method in (Method.han_sp, Method.han_ap):
+        head = HeadKind.sp if method is Method.han_sp else HeadKind.ap
+        return nn.ModuleDict({method.value: HAN(replace(han, head=head))})
+    if method is Method.agrol:
+        return nn.ModuleDict({"agrol": AGRoL(replace(cfg.agrol, frames=frames))})
+    if method is Method.agrol_mlp:
+        return nn.ModuleDict({"agrol_mlp": AGRoLMLP(replace(cfg.agrol, frames=frames))})
+    return nn.ModuleDict({"avatarposer": AvatarPoser(cfg.avatarposer)})
+
+
+class MotionModule(L.LightningModule):
+    """Trains ``cfg.method``'s networks; ``predictor`` gives what evaluation runs."""
+
+    def __init__(
+        self, config: dict, mean: torch.Tensor | None = None, std: torch.Tensor | None = None,
+        offsets: torch.Tensor | None = None,
+    ) -> None:
+        """config: a plain ExperimentConfig dict. mean/std (132,): target normalisation;
+        offsets (22, 3): the skeleton. All three are buffers, so a checkpoint restores them."""
+        super().__init__()
+        mean = torch.zeros(MOTION_DIM) if mean is None else mean
+        std = torch.ones(MOTION_DIM) if std is None else std
+        offsets = torch.zeros(22, 3) if offsets is None else offsets
+        from ..config import from_container
+
+        self.cfg: ExperimentConfig = from_container(config)
+        # Plain containers only, so weights_only checkpoint loading accepts them.
+        self.save_hyperparameters({"config": to_container(self.cfg)})
+        self.method = Method(self.cfg.method)
+        self.networks = build_networks(self.cfg)
+        self.schedule = NoiseSchedule.from_config(self.cfg.schedule)
+        self.register_buffer("mean", mean.float().clone())  # (132,) target normalisation
+        self.register_buffer("std", std.float().clone())
+        self.register_buffer("offsets", offsets.float().clone())  # (22, 3) canonical skeleton
+        self.register_buffer("upper_mask", upper_body_feature_mask())
+
+    # ---- training -------------------------------------------------------------------
+    @property
+    def is_diffusion(self) -> bool:
+        return self.method in DIFFUSION_METHODS
+
+    def _generator(self) -> torch.Generator:
+        """Noise and steps from (seed, step, rank): a resumed run redraws exactly the same."""
+        seed = zlib.crc32(f"{self.cfg.train.seed}/{self.global_step}/{self.global_rank}".encode())
+        return torch.Generator(device=self.device).manual_seed(seed)
+
+    def training_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> torch.Tensor:
+        losses = self._diffusion_losses(batch) if self.is_diffusion else self._regression_losses(batch)
+        total = torch.stack(list(losses.values())).sum()
+        for name, value in losses.items():
+            self.log(f"train/{name}", value, on_step=True, on_epoch=True, batch_size=batch["sparse"].shape[0])
+        self.log("train/loss", total, prog_bar=True, on_step=True, on_epoch=True, batch_size=batch["sparse"].shape[0])
+        return total
+
+    def _diffusion_losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        x0 = (batch["motion"] - self.mean) / self.std  # (B, N, 132) normalised target
+        cond = batch["sparse"]
+        gen = self._generator()
+        t = torch.randint(0, self.schedule.num_steps, (x0.shape[0],), generator=gen, device=self.device)
+        noise = torch.randn(x0.shape, generator=gen, device=self.device, dtype=x0.dtype)
+        x_t = self.schedule.q_sample(x0, t, noise)
+        losses = {}
+        for name, net in self.networks.items():
+            out = net(x_t, t, cond)
+            if isinstance(net, HAN):
+                losses[f"{name}/final"] = per_joint_l2(out.final, x0)
+                if self.cfg.train.intermediate_supervision and net.config.hmr:
+                    losses[f"{name}/coarse"] = per_joint_l2(out.coarse, x0)  # IS, Eq. (16)
+            else:
+                losses[name] = per_joint_l2(out, x0)
+        return losses
+
+    def _regression_losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        (name, net), = self.networks.items()
+        pred = net(batch["sparse"])  # (B, N, 132), real 6D (no normalisation: AGRoL-MLP, AvatarPoser)
+        if self.method is Method.agrol_mlp:
+            return {name: per_joint_l2(pred, batch["motion"])}
+        positions = self._positions(pred, batch["positions"])
+        return {name: avatarposer_loss(pred, batch["motion"], positions, batch["positions"])}
+
+    def _positions(self, rot6d: torch.Tensor, gt_positions: torch.Tensor) -> torch.Tensor:
+        """FK of predicted 6D (B, N, 132) through the skeleton, root placed at the true root."""
+        rot = rot6d_to_matrix(rot6d.float().unflatten(-1, (-1, 6)))
+        return forward_kinematics(rot, self.offsets, gt_positions[..., 0, :].float()).positions
+
+    def on_train_epoch_start(self) -> None:
+        # Crops are drawn from (seed, epoch, index): tell the dataset which epoch this is.
+        datamodule = getattr(self.trainer, "datamodule", None)
+        if datamodule is not None and getattr(datamodule, "train_set", None) is not None:
+            datamodule.train_set.set_epoch(self.current_epoch)
+
+    def configure_optimizers(self):
+        o = self.cfg.train.optim
+        cls = torch.optim.AdamW if o.optimizer is OptimizerKind.adamw else torch.optim.Adam
+        optimizer = cls(self.parameters(), lr=o.lr, weight_decay=o.weight_decay)
+        if not o.decay_every:
+            return optimizer
+        scheduler = torch.optim.lr_scheduler.StepLR(optimizer, step_size=o.decay_every, gamma=o.decay_factor)
+        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "step"}}
+
+    # ---- inference --------------------------------------------------------------------
+    def method_names(self) -> list[str]:
+        """Every method this module can be evaluated as (HAD and each network alone, ...)."""
+        if self.method is Method.had:
+            return ["had", "han_sp", "han_ap", "pmr_only", "amr_only"]
+        return list(self.networks.keys())
+
+    def predictor(self, name: str, sampler: SamplerConfig | None = None, seed: int | None = None) -> Predictor:
+        """sparse (B, N, 54) -> real 6D (B, N, 132) for method ``name`` (see method_names)."""
+        sampler = sampler or self.cfg.sampler
+        seed = self.cfg.eval.seed if seed is None else seed
+        gen = torch.Generator(device=self.device).manual_seed(seed)
+        if not self.is_diffusion:
+            net = self.networks[name]
+            return lambda sparse: net(sparse.to(self.device))
+
+        def denoiser(net: nn.Module):
+            def call(x_t, t, cond):
+                out = net(x_t, t, cond)
+                return out.final if isinstance(out, HANOutput) else out
+            return call
+
+        if name in ("had", "pmr_only", "amr_only"):
+            denoisers = {"ap": denoiser(self.networks["han_ap"]), "sp": denoiser(self.networks["han_sp"])}
+            phases = {"had": PhasePlan.had, "pmr_only": PhasePlan.pmr_only, "amr_only": PhasePlan.amr_only}[name]
+            sampler = replace(sampler, phases=phases)
+        else:
+            denoisers = {name: denoiser(self.networks[name])}
+            sampler = replace(sampler, phases=PhasePlan.single, steps=self._single_steps(name, sampler))
+
+        @torch.no_grad()
+        def predict(sparse: torch.Tensor) -> torch.Tensor:
+            sparse = sparse.to(self.device)
+            x0 = composite_sample(denoisers, sparse, self.schedule, sampler, gen, motion_dim=MOTION_DIM,
+                                  upper_mask=self.upper_mask)
+            return x0 * self.std + self.mean
+
+        return predict
+
+    def _single_steps(self, name: str, sampler: SamplerConfig) -> int:
+        # AGRoL's own test-time recipe: 5 respaced steps (protocol.md); a HAN alone uses R.
+        return 5 if name == "agrol" else sampler.steps
