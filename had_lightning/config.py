@@ -56,7 +56,7 @@ class TrainConfig:
     optim: OptimConfig = field(default_factory=OptimConfig)
     # L_total = L_coarse + L_final (Eq. 16); False trains on L_final alone (Table 2 "w/o IS").
     intermediate_supervision: bool = True
-    max_epochs: int = 18
+    max_epochs: int = 16
     max_steps: int = -1
     # bf16-mixed: ~2.5x faster on this AMX CPU (the note on issue 5 gives its metric cost).
     precision: str = "bf16-mixed"
@@ -101,7 +101,7 @@ class LoggerConfig:
 
 def cpu_han() -> HANConfig:
     # The main job's HAN, sized so `make fit` trains the pair in <= 15 minutes on 2 cores.
-    return HANConfig(latent_dim=256, ife_blocks=3, hmr_dim=128)
+    return HANConfig(latent_dim=192, ife_blocks=2, hmr_dim=96)
 
 
 def cpu_agrol() -> AGRoLConfig:

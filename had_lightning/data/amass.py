@@ -23,6 +23,9 @@ from .motion import MocapError, SourceMotion, SourceSkeleton
 UP_AXIS = "z"  # AMASS stores SMPL bodies in a Z-up world
 AXIS_ANGLE_DIM = 3
 BODY_POSE_DIM = NUM_JOINTS * AXIS_ANGLE_DIM  # 66: root orientation + 21 body joints; hands follow
+#: The rate's key: SMPL-H AMASS files say ``mocap_framerate``, the SMPL-X release ``mocap_frame_rate``.
+FRAMERATE_KEYS = ("mocap_framerate", "mocap_frame_rate")
+MODEL_KEYS = ("v_template", "J_regressor", "kintree_table")
 
 
 def read_smplh_rest_joints(model_path: str | Path) -> np.ndarray:
@@ -61,7 +64,8 @@ def read_amass(path: str | Path, rest_joints: np.ndarray, fps: float | None = No
     Args:
         path: the take's ``.npz``.
         rest_joints: (22, 3) SMPL-H rest joints, from ``read_smplh_rest_joints``.
-        fps: frame rate; None takes the file's ``mocap_framerate``.
+        fps: frame rate; None takes the file's ``mocap_framerate`` (or
+            ``mocap_frame_rate``, the SMPL-X release's name for it).
 
     Returns:
         ``SourceMotion`` on the 22 SMPL joints (``JOINT_NAMES``, ``PARENTS``), Z-up,
@@ -73,13 +77,14 @@ def read_amass(path: str | Path, rest_joints: np.ndarray, fps: float | None = No
     rest_joints = np.asarray(rest_joints, dtype=np.float64)
     if rest_joints.shape != (NUM_JOINTS, 3):
         raise ValueError(f"rest_joints must be ({NUM_JOINTS}, 3), got {rest_joints.shape}")
-    data = _load_npz(path_str)
-    if "mocap_framerate" not in data:
+    data = _load_npz(path_str, ("poses", "trans", *FRAMERATE_KEYS))
+    rate_key = next((key for key in FRAMERATE_KEYS if key in data), None)
+    if rate_key is None:
         raise MocapError(path_str, "no mocap_framerate: skipped as a shape file (AMASS shape.npz), not a take")
     try:
         poses = np.asarray(data["poses"], dtype=np.float64)  # (T, 156)
         trans = np.asarray(data["trans"], dtype=np.float64)  # (T, 3)
-        file_fps = float(data["mocap_framerate"])
+        file_fps = float(data[rate_key])
     except KeyError as error:
         raise MocapError(path_str, f"no {error.args[0]!r} array") from error
     if poses.ndim != 2 or poses.shape[1] < BODY_POSE_DIM or poses.shape[0] == 0:
@@ -106,11 +111,12 @@ def read_amass(path: str | Path, rest_joints: np.ndarray, fps: float | None = No
     )
 
 
-def _load_npz(path: str) -> dict[str, np.ndarray]:
+def _load_npz(path: str, keys: tuple[str, ...], allow_pickle: bool = False) -> dict[str, np.ndarray]:
+    """The arrays among ``keys`` that the ``.npz`` has (others in it are never unpacked)."""
     try:
-        with np.load(path, allow_pickle=False) as archive:
-            return {key: archive[key] for key in archive.files}
-    except (OSError, ValueError, EOFError) as error:
+        with np.load(path, allow_pickle=allow_pickle) as archive:
+            return {key: archive[key] for key in keys if key in archive.files}
+    except (OSError, ValueError, EOFError, pickle.UnpicklingError) as error:
         raise MocapError(path, f"cannot read as .npz ({error})") from error
 
 
@@ -125,16 +131,11 @@ def _load_model(path: str) -> dict:
         except (OSError, pickle.UnpicklingError, EOFError, TypeError, ValueError) as error:
             raise MocapError(path, f"cannot read the model pickle ({error})") from error
     try:
-        return _load_npz(path)
+        return _load_npz(path, MODEL_KEYS)
     except MocapError:
-        pass
-    # A sparse J_regressor saved with np.savez is a pickled object array; the model
-    # files are the user's own download, so unpickling them is no new trust.
-    try:
-        with np.load(path, allow_pickle=True) as archive:
-            return {key: archive[key] for key in archive.files}
-    except (OSError, ValueError, EOFError, pickle.UnpicklingError) as error:
-        raise MocapError(path, f"cannot read the model ({error})") from error
+        # A sparse J_regressor saved with np.savez is a pickled object array; the model
+        # files are the user's own download, so unpickling them is no new trust.
+        return _load_npz(path, MODEL_KEYS, allow_pickle=True)
 
 
 def _dense(matrix) -> np.ndarray:

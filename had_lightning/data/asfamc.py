@@ -16,7 +16,7 @@ then Y, then Z). That is the reverse of BVH's reading of a channel list, and it 
 what CMU's own BVH conversions encode: the MotionBuilder files write an AMC
 ``root ... rx ry rz`` as ``Zrotation Yrotation Xrotation`` = ``Rz @ Ry @ Rx``. The
 cross-check of ``cmu/asfamc/01/01_01.amc`` against ``cmu/bvh/mb/01_01.bvh`` in the tests
-fails by decimetres with the other reading.
+agrees to 0.05 mm this way and is off by 11 cm on average (1.8 m at worst) the other.
 
 The ``SourceMotion`` has BVH semantics: one joint per bone at the bone's *start*, whose
 local rotation ``L_b = C_b @ M_b @ C_b^-1`` turns its children (then the joints' global
@@ -37,8 +37,8 @@ import torch
 from ..geometry.rotations import euler_to_matrix
 from .motion import MocapError, SourceMotion, SourceSkeleton
 
-#: AMC files carry no frame rate. CMU captured every take in this database at 120 fps
-#: (its site lists no other rate for ASF/AMC); pass ``fps`` for other sources.
+#: AMC files carry no frame rate. CMU captured nearly all subjects at 120 fps (all the
+#: AMC subjects here: 01, 02, 11); a few, e.g. 60 and 61 (salsa), at 60: pass ``fps``.
 CMU_AMC_FPS: float = 120.0
 #: ASF ``:units length`` is the factor the inches were multiplied by (CMU: 0.45), so a
 #: file unit is 1/length inches.
@@ -157,7 +157,8 @@ def read_amc(
     rotations[:, 0] = _conjugated(skeleton.root_axis_rotation, root_values, skeleton.root_order, degrees)
     for bone in skeleton.bones:
         if bone.name in columns:
-            rotations[:, names.index(bone.name)] = _conjugated(bone.axis_rotation, columns[bone.name], bone.dof, degrees)
+            local = _conjugated(bone.axis_rotation, columns[bone.name], bone.dof, degrees)  # (T, 3, 3)
+            rotations[:, names.index(bone.name)] = local
 
     translation = np.broadcast_to(skeleton.root_position, (num_frames, 3)).copy()  # (T, 3) ASF units
     for k, channel in enumerate(skeleton.root_order):
@@ -363,7 +364,8 @@ def _parse_amc(path: str, skeleton: AsfSkeleton) -> dict[str, np.ndarray]:
         if not frame_numbers:
             raise MocapError(path, f"bone line {name!r} before the first frame number")
         if name not in widths:
-            raise MocapError(path, f"frame {frame_numbers[-1]}: bone {name!r} is not in the ASF skeleton {Path(skeleton.path).name}")
+            asf_name = Path(skeleton.path).name
+            raise MocapError(path, f"frame {frame_numbers[-1]}: bone {name!r} is not in the ASF skeleton {asf_name}")
         if len(tokens) - 1 != widths[name]:
             raise MocapError(
                 path, f"frame {frame_numbers[-1]}: bone {name} has {len(tokens) - 1} values, expected {widths[name]}"

@@ -15,12 +15,14 @@ line: the file, then the fault):
 * any length unit: ``unit_scale`` metres per file unit, or guessed from the rest
   pose's height (``guess_unit_scale``).
 
-The MOTION block is converted to numbers in one numpy call; a 4 MB Daz file reads in
-about 0.1 s.
+The MOTION block is converted to numbers in one numpy call (``np.loadtxt``; a slower
+Python pass runs only to name the bad frame of a broken file); a 4 MB Daz file reads
+in about 0.1 s.
 """
 
 from __future__ import annotations
 
+import io
 import re
 from dataclasses import dataclass, field
 from itertools import chain
@@ -277,35 +279,51 @@ def _parse_motion(body: str, num_columns: int, num_joints: int, path: str) -> tu
     """Text after ``MOTION`` -> values (T, C) and the header's frame time in seconds."""
     header = _HEADER.match(body)
     if header is None:
-        raise MocapError(path, "truncated: MOTION has no 'Frames:' and 'Frame Time:' lines")
+        raise MocapError(path, "truncated or malformed: MOTION has no 'Frames:' and 'Frame Time:' lines")
     try:
         num_frames, frame_time = int(header.group(1)), float(header.group(2))
     except ValueError as error:
-        raise MocapError(path, f"bad MOTION header 'Frames: {header.group(1)}', 'Frame Time: {header.group(2)}'") from error
-    rows = [line.split() for line in body[header.end() :].split("\n")]
-    rows = [row for row in rows if row]
-    if not rows:
+        frames, seconds = header.group(1), header.group(2)
+        raise MocapError(path, f"bad MOTION header 'Frames: {frames}', 'Frame Time: {seconds}'") from error
+    data = body[header.end() :]
+    if not data.strip():
         raise MocapError(path, f"no frames of motion (header says {num_frames})")
-    for frame, row in enumerate(rows):
-        if len(row) != num_columns:
-            truncated = "truncated: " if frame == len(rows) - 1 and len(row) < num_columns else ""
-            raise MocapError(
-                path,
-                f"{truncated}frame {frame} has {len(row)} values, expected {num_columns} "
-                f"(the channels of {num_joints} joints)",
-            )
-    if len(rows) != num_frames:
-        raise MocapError(path, f"header says Frames: {num_frames} but the data has {len(rows)} frames")
-    try:
-        values = np.array(list(chain.from_iterable(rows)), dtype=np.float64)  # (T * C,)
-    except ValueError as error:
-        raise MocapError(path, f"non-numeric value in MOTION ({error})") from error
-    values = values.reshape(len(rows), num_columns)  # (T, C)
+    values = _fast_table(data)
+    if values is None or values.shape[1] != num_columns:
+        values = _checked_table(data, num_columns, num_joints, path)  # raises, saying where
+    if values.shape[0] != num_frames:
+        raise MocapError(path, f"header says Frames: {num_frames} but the data has {values.shape[0]} frames")
     finite = np.isfinite(values)
     if not finite.all():
         frame, column = np.argwhere(~finite)[0]
         raise MocapError(path, f"non-finite value {values[frame, column]} in frame {frame}, column {column}")
     return values, frame_time
+
+
+def _fast_table(data: str) -> np.ndarray | None:
+    """Whitespace-separated rows -> (T, C) by numpy's C parser; None if rows are ragged or not numbers."""
+    try:
+        return np.loadtxt(io.StringIO(data), dtype=np.float64, ndmin=2, comments=None)
+    except ValueError:
+        return None
+
+
+def _checked_table(data: str, num_columns: int, num_joints: int, path: str) -> np.ndarray:
+    """The slow reading of the rows, which names the first bad frame."""
+    rows = [row for row in (line.split() for line in data.split("\n")) if row]
+    for frame, row in enumerate(rows):
+        if len(row) == num_columns:
+            continue
+        if frame == len(rows) - 1 and len(row) < num_columns:
+            raise MocapError(path, f"truncated: last frame ({frame}) has {len(row)} of {num_columns} values")
+        raise MocapError(
+            path, f"frame {frame} has {len(row)} values, expected {num_columns} (the channels of {num_joints} joints)"
+        )
+    try:
+        values = np.array(list(chain.from_iterable(rows)), dtype=np.float64)  # (T * C,)
+    except ValueError as error:
+        raise MocapError(path, f"non-numeric value in MOTION ({error})") from error
+    return values.reshape(len(rows), num_columns)  # (T, C)
 
 
 def _position_columns(joint: _Joint) -> dict[int, int]:

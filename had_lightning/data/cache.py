@@ -33,7 +33,7 @@ from .retarget import SkeletonMapping, detect_mapping, load_mapping, retarget
 from .splits import EXCLUDED, SIDES, SplitSpec, assign_sides
 
 #: Bump when the conversion changes, so old cache entries are rebuilt.
-CONVERTER_VERSION = 2
+CONVERTER_VERSION = 3
 MOTION_SUFFIXES = (".bvh", ".amc", ".npz")
 #: Normalisation floor: a 6D component with a smaller spread is treated as constant
 #: (CMU ASF knees have one dof, so parts of their 6D never move).
@@ -120,7 +120,9 @@ def read_any(path: Path, options: ReaderOptions, rest_joints: np.ndarray | None 
 def convert_file(path: Path, options: ReaderOptions, rest_joints=None, mappings: list[SkeletonMapping] = ()) -> Motion22:
     """One file -> a 60 fps Motion22 on its own (per-sequence) skeleton."""
     source = read_any(path, options, rest_joints)
-    mapping = detect_mapping(source, list(mappings))
+    # A caller that passes only ``options`` still gets its user mappings.
+    mappings = list(mappings) or [load_mapping(m) for m in options.mappings]
+    mapping = detect_mapping(source, mappings)
     motion = drop_synthetic_tpose(retarget(source, mapping))
     motion = resample(motion)
     if motion.num_frames < 2:
@@ -133,9 +135,15 @@ def _fingerprint(path: Path, options: ReaderOptions) -> str:
     files = [path]
     if path.suffix.lower() == ".amc":
         files += sorted(path.parent.glob("*.asf"))
+    if path.suffix.lower() == ".npz" and options.smplh_model:
+        files.append(Path(options.smplh_model))  # the rest joints come from the model
     for f in files:
         st = f.stat()
         parts.append(f"{f.name}:{st.st_size}:{st.st_mtime_ns}")
+    # An edited mapping YAML changes the conversion: hash its content (mtimes can tie).
+    for m in sorted(options.mappings):
+        if Path(m).is_file():
+            parts.append(hashlib.sha1(Path(m).read_bytes()).hexdigest())
     return hashlib.sha1("|".join(parts).encode()).hexdigest()[:16]
 
 
@@ -222,8 +230,8 @@ def prepare(
         entry.frames = motion.num_frames
         entry.minutes = motion.num_frames / motion.fps / 60.0
         entry.max_jump_deg = round(float(joint_jumps(motion.local_rotations).max()), 1)
-        if motion.meta.get("dropped_tpose_frame"):
-            entry.note = "dropped a synthetic T-pose frame 0"
+        if motion.meta.get("dropped_lead_in_frames"):
+            entry.note = f"dropped {motion.meta['dropped_lead_in_frames']} synthetic lead-in frame(s)"
         report.entries.append(entry)
         report.converted += 1
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import lightning as L
-from torch.utils.data import DataLoader
+from torch.utils.data import DataLoader, DistributedSampler
 
 from .cache import ReaderOptions, prepare
 from .dataset import CropDataset, MotionCache, SequenceDataset, SkeletonPolicy
@@ -75,7 +75,15 @@ class MotionDataModule(L.LightningDataModule):
 
     def train_dataloader(self) -> DataLoader:
         # No shuffling: every index is already a random crop, drawn from (seed, epoch, index).
-        return DataLoader(self.train_set, batch_size=self.config.batch_size, shuffle=False,
+        # Over several processes each takes every world_size-th index in order (we build the
+        # sampler, as Lightning's own would shuffle), so two processes with half the batch
+        # train on exactly the samples of one process with the whole batch.
+        sampler = None
+        trainer = getattr(self, "trainer", None)
+        if trainer is not None and trainer.world_size > 1:
+            sampler = DistributedSampler(self.train_set, num_replicas=trainer.world_size, rank=trainer.global_rank,
+                                         shuffle=False, drop_last=True)
+        return DataLoader(self.train_set, batch_size=self.config.batch_size, shuffle=False, sampler=sampler,
                           num_workers=self.config.num_workers, drop_last=True,
                           persistent_workers=self.config.num_workers > 0)
 

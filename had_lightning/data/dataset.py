@@ -115,6 +115,9 @@ class CropDataset(Dataset):
             "sparse": seq.sparse[window],  # (N, 54)
             "motion": seq.rot6d[window],  # (N, 132), not normalised
             "positions": seq.positions[window],  # (N, 22, 3)
+            # Seeds this sample's diffusion step and noise: a sample is trained the same
+            # whichever process or batch it lands in (resume, DDP).
+            "noise_seed": torch.tensor(int(rng.integers(2**62)), dtype=torch.int64),
         }
 
 

@@ -69,23 +69,33 @@ def joint_jumps(rotations: np.ndarray) -> np.ndarray:
 
 #: A first frame that jumps more than this to the second is not motion (degrees).
 TPOSE_JUMP_DEG = 15.0
+#: The lead-in after such a frame ends where the jumps fall below this floor (degrees)
+#: or below 4x the take's median jump, whichever is higher; at most MAX_LEAD_IN frames.
+LEAD_IN_FLOOR_DEG = 5.0
+MAX_LEAD_IN = 10
 
 
 def drop_synthetic_tpose(motion: Motion22) -> Motion22:
-    """Drop frame 0 when it is a synthetic rest pose rather than captured motion.
+    """Drop a synthetic first frame, and the blend out of it, when the take has one.
 
-    Some CMU conversions start with a T-pose frame (data README, "Traps"); the
-    MotionBuilder BVHs, for one, put a fixed pose with a few round angles there. It is
-    told apart by the jump to frame 1: more than ``TPOSE_JUMP_DEG`` for some joint and
-    more than 5 times the largest jump of the next two seconds.
+    Some CMU conversions start with a reference pose (data README, "Traps"): the
+    MotionBuilder BVHs a fixed pose with a few round angles, the Daz BVHs a reference
+    pose somewhere else in the room, after which the first ~4 frames blend into the
+    take. Such a start is told apart by its first jump (more than ``TPOSE_JUMP_DEG``
+    for some joint); the frames are then dropped up to the first jump that looks like
+    motion again.
     """
     if motion.num_frames < 3:
         return motion
     jumps = joint_jumps(motion.local_rotations[: int(2 * motion.fps) + 2])
-    if jumps[0] > TPOSE_JUMP_DEG and jumps[0] > 5 * jumps[1:].max():
-        return Motion22(
-            local_rotations=motion.local_rotations[1:], root_translation=motion.root_translation[1:],
-            offsets=motion.offsets, fps=motion.fps, source_path=motion.source_path,
-            meta={**motion.meta, "dropped_tpose_frame": True},
-        )
-    return motion
+    if jumps[0] <= TPOSE_JUMP_DEG:
+        return motion
+    calm = max(LEAD_IN_FLOOR_DEG, 4 * float(np.median(jumps)))
+    first = 1
+    while first < min(MAX_LEAD_IN, len(jumps)) and jumps[first] > calm:
+        first += 1
+    return Motion22(
+        local_rotations=motion.local_rotations[first:], root_translation=motion.root_translation[first:],
+        offsets=motion.offsets, fps=motion.fps, source_path=motion.source_path,
+        meta={**motion.meta, "dropped_lead_in_frames": first},
+    )

@@ -22,7 +22,7 @@ from typing import Callable, Mapping
 import torch
 from torch import Tensor
 
-from .samplers import Denoiser, SamplerKind, gaussian, model_timesteps, reverse_step
+from .samplers import Denoiser, Generators, SamplerKind, gaussian, model_timesteps, reverse_step
 from .schedule import NoiseSchedule
 
 #: ``(x_t, t, cond) -> (x0_ap, x0_sp)``: both networks of a PMR step in one call (e.g. one batch).
@@ -84,7 +84,7 @@ def composite_sample(
     cond: Tensor,
     schedule: NoiseSchedule,
     config: SamplerConfig,
-    generator: torch.Generator,
+    generator: Generators,
     *,
     motion_dim: int,
     upper_mask: Tensor | None = None,

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from enum import Enum
-from typing import Callable
+from typing import Callable, Sequence
 
 import torch
 from torch import Tensor
@@ -18,6 +18,8 @@ from torch import Tensor
 from .schedule import NoiseSchedule
 
 Denoiser = Callable[[Tensor, Tensor, Tensor], Tensor]
+#: One generator for the whole batch, or one per sample (see ``gaussian``).
+Generators = torch.Generator | Sequence[torch.Generator]
 
 
 class SamplerKind(str, Enum):
@@ -25,10 +27,19 @@ class SamplerKind(str, Enum):
     ddim = "ddim"  # Song et al. 2021; eta = 0 makes it deterministic
 
 
-def gaussian(shape: tuple[int, ...], like: Tensor, generator: torch.Generator) -> Tensor:
+def gaussian(shape: tuple[int, ...], like: Tensor, generator: Generators) -> Tensor:
     """N(0, I) of ``shape``, drawn on the generator's device and moved to ``like``'s device and
-    dtype: a CPU generator gives the same numbers whatever device the networks run on."""
-    z = torch.randn(shape, generator=generator, device=generator.device)
+    dtype: a CPU generator gives the same numbers whatever device the networks run on.
+
+    ``generator`` may also be one generator per sample (a sequence of ``shape[0]``): then
+    every sample's noise is its own, whichever batch or process it is sampled in.
+    """
+    if isinstance(generator, torch.Generator):
+        z = torch.randn(shape, generator=generator, device=generator.device)
+    else:
+        if len(generator) != shape[0]:
+            raise ValueError(f"{len(generator)} generators for a batch of {shape[0]}")
+        z = torch.stack([torch.randn(shape[1:], generator=g, device=g.device) for g in generator])
     return z.to(device=like.device, dtype=like.dtype)
 
 
@@ -38,7 +49,7 @@ def model_timesteps(schedule: NoiseSchedule, k: int, like: Tensor) -> Tensor:
 
 
 def ancestral_step(schedule: NoiseSchedule, x_t: Tensor, x0_hat: Tensor, k: int,
-                   generator: torch.Generator) -> Tensor:
+                   generator: Generators) -> Tensor:
     """Eq. (2): x_{k-1} ~ N(mu(x_t, x0_hat), sigma_k² I), mu the posterior mean; no noise at k = 0."""
     post = schedule.posterior(x0_hat, x_t, k)
     if k == 0:
@@ -46,7 +57,7 @@ def ancestral_step(schedule: NoiseSchedule, x_t: Tensor, x0_hat: Tensor, k: int,
     return post.mean + torch.exp(0.5 * post.log_variance) * gaussian(tuple(x_t.shape), x_t, generator)
 
 
-def ddim_step(schedule: NoiseSchedule, x_t: Tensor, x0_hat: Tensor, k: int, generator: torch.Generator,
+def ddim_step(schedule: NoiseSchedule, x_t: Tensor, x0_hat: Tensor, k: int, generator: Generators,
               eta: float = 0.0) -> Tensor:
     """DDIM: x_{k-1} = sqrt(ᾱ_prev) x0_hat + sqrt(1 - ᾱ_prev - σ²) eps_hat + σ z.
 
@@ -63,14 +74,14 @@ def ddim_step(schedule: NoiseSchedule, x_t: Tensor, x0_hat: Tensor, k: int, gene
 
 
 def reverse_step(kind: SamplerKind, schedule: NoiseSchedule, x_t: Tensor, x0_hat: Tensor, k: int,
-                 generator: torch.Generator, eta: float = 0.0) -> Tensor:
+                 generator: Generators, eta: float = 0.0) -> Tensor:
     """One reverse step from local step k to k-1, given the x0 estimate at x_t."""
     if SamplerKind(kind) is SamplerKind.ddim:
         return ddim_step(schedule, x_t, x0_hat, k, generator, eta)
     return ancestral_step(schedule, x_t, x0_hat, k, generator)
 
 
-def sample_loop(denoiser: Denoiser, cond: Tensor, schedule: NoiseSchedule, generator: torch.Generator, *,
+def sample_loop(denoiser: Denoiser, cond: Tensor, schedule: NoiseSchedule, generator: Generators, *,
                 motion_dim: int, kind: SamplerKind = SamplerKind.ancestral, eta: float = 0.0) -> Tensor:
     """x_T ~ N(0, I) of shape (B, N, motion_dim), then R = schedule.num_steps reverse steps.
 

@@ -74,9 +74,9 @@ def rot6d_to_axis_angle(rot6d: torch.Tensor) -> torch.Tensor:
 def euler_to_matrix(angles: torch.Tensor, order: str, degrees: bool = True) -> torch.Tensor:
     """(..., k) Euler angles -> (..., 3, 3) for an *intrinsic* axis order like ``"ZXY"``.
 
-    ``R = R_order[0](a0) @ R_order[1](a1) @ ...``, which is how BVH channels and ASF
-    ``axis``/``dof`` strings compose (the first listed axis is outermost). ``k`` may be
-    below 3 (an ASF bone with ``dof rx`` only).
+    ``R = R_order[0](a0) @ R_order[1](a1) @ ...``: the first listed axis is outermost,
+    which is how BVH channel lists compose. (ASF/AMC strings compose the other way
+    round, first listed applied first; ``data.asfamc`` reverses them.)
     """
     order = order.upper()
     if len(order) != angles.shape[-1]:

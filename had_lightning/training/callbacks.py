@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import lightning as L
 import torch
@@ -37,7 +39,7 @@ class ProtocolValidation(L.Callback):
     on the val takes with the protocol loop, and log ``val/<method>/<metric>``."""
 
     def __init__(self, sequences: list, offsets: torch.Tensor, window: int, every_n_epochs: int = 1,
-                 batch_windows: int = 64, methods: list[str] | None = None) -> None:
+                 batch_windows: int = 64, methods: list[str] | None = None, history_file: str | Path | None = None) -> None:
         self.sequences = sequences
         self.offsets = offsets
         self.window = window
@@ -45,6 +47,8 @@ class ProtocolValidation(L.Callback):
         self.batch_windows = batch_windows
         self.methods = methods
         self.history: list[dict] = []
+        # One JSON line per validation, appended (so it survives a resume): val_history.jsonl.
+        self.history_file = Path(history_file) if history_file else None
 
     def _due(self, trainer: L.Trainer) -> bool:
         epoch = trainer.current_epoch + 1
@@ -58,13 +62,16 @@ class ProtocolValidation(L.Callback):
         pl_module.eval()
         record = {"epoch": trainer.current_epoch}
         with torch.inference_mode(), torch.autocast("cpu", enabled=False):
-            for name in self.methods or pl_module.method_names():
+            for name in self.methods or pl_module.method_names(ablations=False):
                 means = evaluate_sharded(pl_module, name, self.sequences, self.offsets, self.window,
                                          self.batch_windows, trainer)
                 record[name] = means
                 for key, value in means.items():
                     pl_module.log(f"val/{name}/{key}", value, prog_bar=(key == "mpjpe" and name == self.primary(pl_module)))
         self.history.append(record)
+        if self.history_file is not None and trainer.is_global_zero:
+            with open(self.history_file, "a") as f:
+                f.write(json.dumps(record) + "\n")
         pl_module.train(was_training)
 
     @staticmethod

@@ -52,6 +52,13 @@ def build_networks(cfg: ExperimentConfig) -> nn.ModuleDict:
     return nn.ModuleDict({"avatarposer": AvatarPoser(cfg.avatarposer)})
 
 
+def window_generators(sparse: torch.Tensor, seed: int) -> list[torch.Generator]:
+    """One noise generator per window (B, N, 54), seeded by the seed and the window's own
+    input: a window gets the same sample whatever batch, order or process it is in."""
+    windows = sparse.detach().float().cpu().contiguous().numpy()
+    return [torch.Generator().manual_seed(zlib.crc32(w.tobytes(), seed)) for w in windows]
+
+
 class MotionModule(L.LightningModule):
     """Trains ``cfg.method``'s networks; ``predictor`` gives what evaluation runs."""
 
@@ -83,10 +90,18 @@ class MotionModule(L.LightningModule):
     def is_diffusion(self) -> bool:
         return self.method in DIFFUSION_METHODS
 
-    def _generator(self) -> torch.Generator:
-        """Noise and steps from (seed, step, rank): a resumed run redraws exactly the same."""
-        seed = zlib.crc32(f"{self.cfg.train.seed}/{self.global_step}/{self.global_rank}".encode())
-        return torch.Generator(device=self.device).manual_seed(seed)
+    def _step_and_noise(self, seeds: torch.Tensor, shape: torch.Size) -> tuple[torch.Tensor, torch.Tensor]:
+        """Diffusion step t (B,) and noise (B, N, 132), each sample's from its own seed.
+
+        Drawn per sample (not per batch) so that a resumed run, or the same samples
+        split over several processes, trains on exactly the same noisy inputs.
+        """
+        steps, noises = [], []
+        for seed in seeds.tolist():
+            gen = torch.Generator().manual_seed(int(seed))
+            steps.append(torch.randint(0, self.schedule.num_steps, (1,), generator=gen))
+            noises.append(torch.randn(shape[1:], generator=gen))
+        return torch.cat(steps).to(self.device), torch.stack(noises).to(self.device)
 
     def training_step(self, batch: dict[str, torch.Tensor], batch_idx: int) -> torch.Tensor:
         losses = self._diffusion_losses(batch) if self.is_diffusion else self._regression_losses(batch)
@@ -99,9 +114,7 @@ class MotionModule(L.LightningModule):
     def _diffusion_losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         x0 = (batch["motion"] - self.mean) / self.std  # (B, N, 132) normalised target
         cond = batch["sparse"]
-        gen = self._generator()
-        t = torch.randint(0, self.schedule.num_steps, (x0.shape[0],), generator=gen, device=self.device)
-        noise = torch.randn(x0.shape, generator=gen, device=self.device, dtype=x0.dtype)
+        t, noise = self._step_and_noise(batch["noise_seed"], x0.shape)
         x_t = self.schedule.q_sample(x0, t, noise)
         losses = {}
         for name, net in self.networks.items():
@@ -143,17 +156,17 @@ class MotionModule(L.LightningModule):
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "step"}}
 
     # ---- inference --------------------------------------------------------------------
-    def method_names(self) -> list[str]:
-        """Every method this module can be evaluated as (HAD and each network alone, ...)."""
+    def method_names(self, ablations: bool = True) -> list[str]:
+        """Every method this module can be evaluated as: HAD and each network alone, and
+        with ``ablations`` the sampler's PMR-only and AMR-only plans (Table 3)."""
         if self.method is Method.had:
-            return ["had", "han_sp", "han_ap", "pmr_only", "amr_only"]
+            return ["had", "han_sp", "han_ap"] + (["pmr_only", "amr_only"] if ablations else [])
         return list(self.networks.keys())
 
     def predictor(self, name: str, sampler: SamplerConfig | None = None, seed: int | None = None) -> Predictor:
         """sparse (B, N, 54) -> real 6D (B, N, 132) for method ``name`` (see method_names)."""
         sampler = sampler or self.cfg.sampler
         seed = self.cfg.eval.seed if seed is None else seed
-        gen = torch.Generator(device=self.device).manual_seed(seed)
         if not self.is_diffusion:
             net = self.networks[name]
             return lambda sparse: net(sparse.to(self.device))
@@ -175,8 +188,8 @@ class MotionModule(L.LightningModule):
         @torch.no_grad()
         def predict(sparse: torch.Tensor) -> torch.Tensor:
             sparse = sparse.to(self.device)
-            x0 = composite_sample(denoisers, sparse, self.schedule, sampler, gen, motion_dim=MOTION_DIM,
-                                  upper_mask=self.upper_mask)
+            x0 = composite_sample(denoisers, sparse, self.schedule, sampler, window_generators(sparse, seed),
+                                  motion_dim=MOTION_DIM, upper_mask=self.upper_mask)
             return x0 * self.std + self.mean
 
         return predict

@@ -2,7 +2,7 @@
 
 A run folder holds ``config.yaml`` (the resolved config), ``checkpoints/`` (``best.ckpt``
 by HAD's val MPJPE and ``last.ckpt`` for resuming), the logger output, and the tables
-``val_metrics.md`` (end of ``fit``) and ``metrics.json`` / ``metrics.md`` (``test``).
+``val_history.jsonl`` (one line per validation), ``val_metrics.md`` (end of ``fit``) and ``metrics.json`` / ``metrics.md`` (``test``).
 Re-running ``fit`` on a run folder that has ``last.ckpt`` resumes from it.
 """
 
@@ -67,7 +67,7 @@ def fit(cfg: ExperimentConfig) -> Path:
     if cfg.eval.max_sequences:
         val_sequences = val_sequences[: cfg.eval.max_sequences]
     validation = ProtocolValidation(val_sequences, cache.offsets, cfg.data.window, cfg.eval.every_n_epochs,
-                                    cfg.eval.batch_windows)
+                                    cfg.eval.batch_windows, history_file=run_dir / "val_history.jsonl")
     primary = module.method_names()[0]
     best = ModelCheckpoint(dirpath=ckpt_dir, filename="best", monitor=f"val/{primary}/mpjpe", mode="min",
                            save_top_k=1, save_on_train_epoch_end=True, auto_insert_metric_name=False)
@@ -81,6 +81,7 @@ def fit(cfg: ExperimentConfig) -> Path:
         deterministic=t.deterministic, gradient_clip_val=cfg.train.optim.grad_clip or None,
         callbacks=[validation, best, resume], logger=_loggers(cfg, run_dir), limit_val_batches=0,
         num_sanity_val_steps=0, enable_model_summary=t.enable_progress_bar,
+        use_distributed_sampler=False,  # MotionDataModule shards its crops itself (in order)
     )
     trainer.fit(module, datamodule=datamodule, ckpt_path=str(last) if last.exists() else None)
     if trainer.is_global_zero:
@@ -95,7 +96,7 @@ def validation_table(module: MotionModule, cache: MotionCache, sequences, cfg: E
     best = Path(cfg.run_dir) / "checkpoints" / "best.ckpt"
     if best.exists():
         module = load_module(best)
-    results = _score(module, sequences, cache.offsets, cfg)
+    results = _score(module, sequences, cache.offsets, cfg, module.method_names(ablations=False))
     return render_table(results, evaluate_ground_truth(sequences))
 
 

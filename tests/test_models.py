@@ -1,0 +1,228 @@
+"""The networks at small sizes: Table 2's configurations, gradients, wiring, and paper-size counts."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from enum import Enum
+
+import pytest
+import torch
+
+from had_lightning.geometry.skeleton import (
+    ARMS,
+    LEGS,
+    LOWER_BODY,
+    MOTION_DIM,
+    SPARSE_DIM,
+    TORSO,
+    UPPER_BODY,
+    joint_feature_index,
+)
+from had_lightning.models import (
+    HAN,
+    AGRoLConfig,
+    AvatarPoserConfig,
+    BasicBlock,
+    HANConfig,
+    HANOutput,
+    HeadKind,
+    ModelKind,
+    TimestepEmbedder,
+    build_model,
+    parameter_table,
+    table2_variants,
+    upper_body_feature_mask,
+)
+from had_lightning.models.han import HierarchicalMotionRefinement, TemporalFeaturePyramid
+
+B, N = 2, 10  # N = 10 is divisible by neither 4 nor 8: TFP's ceil pooling is exercised
+SMALL = HANConfig(frames=N, latent_dim=16, ife_blocks=2, tfp_scales=(2, 4, 8), hmr_dim=8)
+
+
+def inputs(seed: int = 0, batch: int = B, frames: int = N):
+    g = torch.Generator().manual_seed(seed)
+    x = torch.randn(batch, frames, MOTION_DIM, generator=g)
+    t = torch.randint(0, 1000, (batch,), generator=g)
+    c = torch.randn(batch, frames, SPARSE_DIM, generator=g)
+    return x, t, c
+
+
+def small(**overrides) -> HAN:
+    torch.manual_seed(0)
+    return HAN(replace(SMALL, **overrides))
+
+
+@pytest.mark.parametrize("name", list(table2_variants()))
+def test_table2_variant_forward_backward_reaches_every_parameter(name):
+    model = small(**table2_variants()[name])
+    out = model(*inputs())
+    assert isinstance(out, HANOutput)
+    assert out.coarse.shape == out.final.shape == (B, N, MOTION_DIM)
+    (out.coarse.square().mean() + out.final.square().mean()).backward()  # Eq. (16)'s two terms
+    for pname, p in model.named_parameters():
+        assert p.grad is not None and p.grad.abs().sum() > 0, pname
+
+
+@pytest.mark.parametrize("name", list(table2_variants()))
+def test_disabled_components_have_no_parameters(name):
+    cfg = replace(SMALL, **table2_variants()[name])
+    model = HAN(cfg)
+    prefixes = {p.split(".")[0] for p, _ in model.named_parameters()}
+    for component, enabled in (("ife", cfg.ife), ("tfp", cfg.tfp), ("hmr", cfg.hmr)):
+        assert (component in prefixes) == enabled, component
+        assert (getattr(model, component) is not None) == enabled
+    out = model(*inputs())
+    if not cfg.hmr:
+        assert torch.equal(out.coarse, out.final)
+
+
+def test_table2_has_the_papers_seven_rows():
+    rows = table2_variants()
+    assert len(rows) == 7
+    assert rows["han_sp"]["head"] is HeadKind.sp and rows["han_ap"]["head"] is HeadKind.ap
+    assert all(HANConfig(**o) for o in rows.values())
+
+
+def _perturb(module: torch.nn.Module) -> None:
+    with torch.no_grad():
+        for p in module.parameters():
+            p.add_(torch.randn_like(p))
+
+
+def test_ap_takes_upper_body_from_f_i_and_lower_from_f_t():
+    """Changing TFP changes f_T only: AP's upper features must not move, its lower ones must."""
+    upper, lower = joint_feature_index(UPPER_BODY), joint_feature_index(LOWER_BODY)
+    for head, upper_moves in ((HeadKind.ap, False), (HeadKind.sp, True)):
+        model = small(head=head, hmr=False)
+        x, t, c = inputs()
+        before = model(x, t, c).coarse
+        _perturb(model.tfp)
+        after = model(x, t, c).coarse
+        assert torch.allclose(before[..., upper], after[..., upper]) != upper_moves, head
+        assert not torch.allclose(before[..., lower], after[..., lower])
+
+
+def test_upper_body_feature_mask_matches_the_ap_split():
+    mask = upper_body_feature_mask()
+    assert mask.shape == (MOTION_DIM,) and mask.dtype == torch.bool
+    assert mask.nonzero().flatten().tolist() == sorted(joint_feature_index(UPPER_BODY))
+    assert (~mask).sum() == len(joint_feature_index(LOWER_BODY))
+
+
+def test_hmr_is_hierarchical():
+    """Eqs. (9)-(11): torso reads torso; arms read torso, arms; legs read all three."""
+    torch.manual_seed(0)
+    hmr = HierarchicalMotionRefinement(SMALL)
+    coarse, emb = torch.randn(B, N, MOTION_DIM), torch.randn(B, SMALL.latent_dim)
+    idx = {name: joint_feature_index(p) for name, p in (("torso", TORSO), ("arms", ARMS), ("legs", LEGS))}
+    base = hmr(coarse, emb)
+    for encoder, unchanged, changed in (
+        ("legs_encoder", ["torso", "arms"], ["legs"]),
+        ("arms_encoder", ["torso"], ["arms", "legs"]),
+        ("torso_encoder", [], ["torso", "arms", "legs"]),
+    ):
+        probe = HierarchicalMotionRefinement(SMALL)
+        probe.load_state_dict(hmr.state_dict())
+        _perturb(getattr(probe, encoder))
+        out = probe(coarse, emb)
+        for part in unchanged:
+            assert torch.allclose(out[..., idx[part]], base[..., idx[part]]), (encoder, part)
+        for part in changed:
+            assert not torch.allclose(out[..., idx[part]], base[..., idx[part]]), (encoder, part)
+
+
+def test_hmr_residual_and_direct():
+    torch.manual_seed(0)
+    coarse, emb = torch.randn(B, N, MOTION_DIM), torch.randn(B, SMALL.latent_dim)
+    res = HierarchicalMotionRefinement(SMALL)
+    direct = HierarchicalMotionRefinement(replace(SMALL, hmr_residual=False))
+    direct.load_state_dict(res.state_dict())
+    assert torch.allclose(res(coarse, emb), coarse + direct(coarse, emb), atol=1e-6)
+
+
+def test_tfp_handles_frames_not_divisible_by_the_scale():
+    tfp = TemporalFeaturePyramid(SMALL)
+    assert [b.frames for b in tfp.blocks] == [5, 3, 2]  # ceil(10 / s)
+    f = torch.randn(B, N, SMALL.latent_dim)
+    assert tfp(f, torch.randn(B, SMALL.latent_dim)).shape == f.shape
+
+
+def test_time_conv_fixes_the_frame_count():
+    model = small()
+    with pytest.raises(ValueError, match="frames"):
+        model(*inputs(frames=N + 1))
+
+
+def test_basic_block_without_embedding_and_input_projection():
+    block = BasicBlock(8, frames=4, in_dim=16)
+    assert block(torch.randn(3, 4, 16)).shape == (3, 4, 8)
+    with pytest.raises(ValueError):
+        block(torch.randn(3, 4, 16), torch.randn(3, 8))
+    assert BasicBlock(8, 4, emb_dim=5)(torch.randn(3, 4, 8), torch.randn(3, 5)).shape == (3, 4, 8)
+
+
+def test_timestep_embedding_distinguishes_steps():
+    emb = TimestepEmbedder(16)(torch.tensor([0, 1, 999]))
+    assert emb.shape == (3, 16)
+    assert torch.allclose(emb[0, :8], torch.ones(8)) and torch.allclose(emb[0, 8:], torch.zeros(8))
+    assert not torch.allclose(emb[1], emb[2])
+    assert sum(p.numel() for p in TimestepEmbedder(16, mlp=True).parameters()) == 2 * (16 * 16 + 16)
+
+
+def test_build_model_every_kind_runs_small():
+    x, t, c = inputs()
+    agrol_cfg = AGRoLConfig(frames=N, latent_dim=16, num_blocks=2)
+    assert build_model(ModelKind.agrol, agrol_cfg)(x, t, c).shape == (B, N, MOTION_DIM)
+    assert build_model("agrol_mlp", agrol_cfg)(c).shape == (B, N, MOTION_DIM)
+    ap_cfg = AvatarPoserConfig(embed_dim=16, num_heads=2, ffn_dim=32, window=4, head_hidden=16)
+    assert build_model(ModelKind.avatarposer, ap_cfg)(c).shape == (B, N, MOTION_DIM)
+    assert build_model(ModelKind.han, SMALL)(x, t, c).final.shape == (B, N, MOTION_DIM)
+    with pytest.raises(TypeError):
+        build_model(ModelKind.han, agrol_cfg)
+
+
+def test_agrol_gradients_reach_every_parameter():
+    model = build_model(ModelKind.agrol, AGRoLConfig(frames=N, latent_dim=16, num_blocks=3))
+    model(*inputs()).square().mean().backward()
+    for pname, p in model.named_parameters():
+        assert p.grad is not None and p.grad.abs().sum() > 0, pname
+
+
+def test_avatarposer_is_causal_over_its_window():
+    torch.manual_seed(0)
+    window = 4
+    model = build_model(ModelKind.avatarposer, AvatarPoserConfig(embed_dim=16, num_heads=2, ffn_dim=32,
+                                                                 window=window, head_hidden=16)).eval()
+    _, _, c = inputs()
+    base = model(c)
+    j = 5
+    c2 = c.clone()
+    c2[:, j] += 1.0
+    out = model(c2)
+    same = torch.isclose(out, base, atol=1e-6).all(dim=-1).all(dim=0)  # (N,)
+    assert same[:j].all()  # the past never sees the future
+    assert not same[j : j + window].any()  # frames j..j+w-1 have frame j in their window
+    assert same[j + window :].all()  # later frames no longer do
+    # front padding: the first frame's window is that frame repeated
+    first_only = model(c[:, :1].expand(B, window, SPARSE_DIM).contiguous())
+    assert torch.allclose(first_only[:, -1], base[:, 0], atol=1e-5)
+
+
+def test_paper_size_parameter_counts():
+    counts = dict(parameter_table())
+    assert list(counts) == ["HAN-SP", "HAN-AP", "AGRoL", "AGRoL-MLP", "AvatarPoser"]
+    assert abs(counts["AGRoL"] / 7.48e6 - 1) < 0.02  # AGRoL's published 7.48 M
+    assert abs(counts["AvatarPoser"] / 4.12e6 - 1) < 0.02  # AvatarPoser's published 4.12 M
+    assert counts["AGRoL-MLP"] < counts["AGRoL"]
+    assert 4e6 < counts["HAN-SP"] < counts["AGRoL"]  # HAN stays below AGRoL's size
+
+
+def test_paper_size_forward_runs():
+    x, t, c = inputs(batch=1, frames=196)
+    assert build_model(ModelKind.han)(x, t, c).final.shape == (1, 196, MOTION_DIM)
+
+
+@pytest.mark.parametrize("enum", [ModelKind, HeadKind])
+def test_choice_enums_are_str_with_names_equal_to_values(enum: type[Enum]):
+    for member in enum:
+        assert isinstance(member, str) and member.name == member.value
