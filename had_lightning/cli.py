@@ -6,8 +6,18 @@ Heavy imports (Lightning, ~6 s) happen inside the commands that need them.
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from pathlib import Path
+
+
+#: Modules that add commands: each has ``register(subparsers)`` and imports its heavy
+#: dependencies inside the command's function, so ``--help`` stays fast.
+COMMAND_MODULES = (
+    "had_lightning.sweeps.commands",  # sweep, table
+    "had_lightning.apps.commands",  # reconstruct, render, export
+    "had_lightning.bench.commands",  # bench
+)
 
 
 def _data_prepare(args: argparse.Namespace) -> int:
@@ -130,6 +140,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     params = commands.add_parser("params", help="parameter counts of every network at paper size")
     params.set_defaults(func=_params)
+
+    for module_name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as err:
+            if err.name is None or not (module_name == err.name or module_name.startswith(err.name + ".")):
+                raise
+            continue  # that feature is not installed in this checkout
+        module.register(commands)
     return parser
 
 
