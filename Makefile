@@ -26,7 +26,7 @@ data: $(STAMP)
 	$(PY) -m had_lightning data prepare --source $(DATA)
 
 fit: $(STAMP)
-	$(PY) -m had_lightning fit data.source=$(DATA)
+	$(PY) -m had_lightning fit "data.sources=[$(DATA)]"
 
 test: $(STAMP)
 	$(PY) -m pytest -q

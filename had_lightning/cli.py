@@ -87,7 +87,7 @@ def _test(args: argparse.Namespace) -> int:
     try:
         ckpt = Path(args.ckpt) if args.ckpt else find_checkpoint(args.run)
         test(ckpt, cache_dir=args.cache, split=args.split, out_dir=args.out or args.run,
-             methods=args.method or None)
+             methods=args.method or None, overrides=args.overrides)
     except (ConfigError, FileNotFoundError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -136,6 +136,7 @@ def build_parser() -> argparse.ArgumentParser:
     test.add_argument("--split", default="test", help="split to evaluate (default: test)")
     test.add_argument("--out", help="where metrics.json/metrics.md go (default: the run folder)")
     test.add_argument("--method", action="append", help="only these methods (default: all the run has)")
+    test.add_argument("overrides", nargs="*", help="sampler.*/eval.* key=value overrides, e.g. sampler.steps=5")
     test.set_defaults(func=_test)
 
     params = commands.add_parser("params", help="parameter counts of every network at paper size")

@@ -163,6 +163,18 @@ def load_config(files: list[str | Path] = (), overrides: list[str] = ()) -> Expe
         raise ConfigError(_one_line(err)) from None
 
 
+def apply_overrides(cfg: ExperimentConfig, overrides: list[str]) -> ExperimentConfig:
+    """``cfg`` with ``key=value`` overrides merged in, checked as ``load_config`` checks them."""
+    for item in overrides:
+        if "=" not in item:
+            raise ConfigError(f"config error: override {item!r} is not key=value")
+    try:
+        merged = OmegaConf.merge(OmegaConf.structured(cfg), OmegaConf.from_dotlist(list(overrides)))
+        return OmegaConf.to_object(merged)
+    except OmegaConfBaseException as err:
+        raise ConfigError(_one_line(err)) from None
+
+
 def from_container(data: dict) -> ExperimentConfig:
     """A saved plain-dict config (checkpoint, run folder) -> ExperimentConfig, or ConfigError."""
     try:

@@ -33,7 +33,7 @@ from .retarget import SkeletonMapping, detect_mapping, load_mapping, retarget
 from .splits import EXCLUDED, SIDES, SplitSpec, assign_sides
 
 #: Bump when the conversion changes, so old cache entries are rebuilt.
-CONVERTER_VERSION = 3
+CONVERTER_VERSION = 4
 MOTION_SUFFIXES = (".bvh", ".amc", ".npz")
 #: Normalisation floor: a 6D component with a smaller spread is treated as constant
 #: (CMU ASF knees have one dof, so parts of their 6D never move).
@@ -179,6 +179,17 @@ def prepare(
     """Convert every clip under ``sources`` into the cache at ``out``; see module doc."""
     options = options or ReaderOptions()
     out = Path(out)
+    # Conversion is many small tensor ops: one thread is as fast on an idle machine and
+    # up to 10x faster on a busy one (measured), so prepare runs single-threaded.
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        return _prepare(sources, out, split, options, progress)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _prepare(sources: list[Path], out: Path, split: SplitSpec, options: ReaderOptions, progress: bool) -> PrepareReport:
     old = {e["take"]: e for e in load_manifest(out).get("takes", [])} if (out / "manifest.json").exists() else {}
     files = discover(sources)
     ids = [take_id(root, path) for root, path in files]

@@ -5,8 +5,9 @@ the 22 target joints, the source joint it sits on, or a virtual point rigidly at
 to a source joint (``{between: [a, b], at: f}``: a fraction f along the rest bone a->b,
 moving with a). The retargeted take then has
 
-* rest offsets: the target joints' positions in the source's rest (T-)pose, so
-  identity rotations are the source's T-pose rest, as in SMPL;
+* rest offsets: the target joints' positions in the source's rest pose, turned into one
+  standard T-pose (``T_POSE_DIRECTIONS``), so identity rotations are the same T-pose for
+  every source, as in SMPL;
 * global rotations: the mapped source joint's global rotation, *corrected to aim at
   the target's children*. A source often has joints the target lacks (CMU's
   ``Neck1``, ``LHipJoint``, a Daz ``lButtock``), so the source rotation alone would
@@ -148,13 +149,15 @@ def retarget(motion: SourceMotion, mapping: SkeletonMapping | None = None) -> Mo
         target_pos[:, j] = src_pos[:, a] + (src_rot[:, a] @ (rest_p - rest_a))
 
     global_rot = _aim_at_children(target_rot, target_pos, target_rest)
-    local22 = global_to_local(global_rot)
-    target_offsets = target_rest.clone()
+    # One standard T-pose for every source (see T_POSE_DIRECTIONS): G' = G A, offsets A^T v.
+    align = _rest_alignment(target_rest)  # (22, 3, 3)
+    global_rot = global_rot @ align
+    target_offsets = torch.zeros_like(target_rest)
     for j, parent in enumerate(PARENTS):
         if parent >= 0:
-            target_offsets[j] = target_rest[j] - target_rest[parent]
-    root_world = target_pos[:, Joint.pelvis]
-    target_offsets[Joint.pelvis] = 0.0  # the pelvis rests at the origin; translation carries it
+            target_offsets[j] = align[parent].T @ (target_rest[j] - target_rest[parent])
+    local22 = global_to_local(global_rot)
+    root_world = target_pos[:, Joint.pelvis]  # the pelvis rests at the origin; translation carries it
 
     if motion.up_axis.lower() == "y":
         turn = torch.from_numpy(Y_UP_TO_Z_UP)
@@ -171,6 +174,45 @@ def retarget(motion: SourceMotion, mapping: SkeletonMapping | None = None) -> Mo
         source_path=motion.source_path,
         meta={"mapping": mapping.name},
     )
+
+
+#: The standard T-pose every source's rest is turned into, as the direction of each bone
+#: (parent -> the named joint) in SMPL's body frame (Y up, facing +Z, left is +X). Sources
+#: do not agree on their rest: the 3dsMax BVHs rest with the arms hanging down, the ASF
+#: legs splay by 20 deg. Without this, identity rotations would mean different poses per
+#: source and the canonical (mean) skeleton would mix them.
+T_POSE_DIRECTIONS: dict[int, tuple[float, float, float]] = {
+    Joint.spine2: (0.0, 1.0, 0.0), Joint.spine3: (0.0, 1.0, 0.0), Joint.neck: (0.0, 1.0, 0.0),
+    Joint.head: (0.0, 1.0, 0.0),
+    Joint.l_knee: (0.0, -1.0, 0.0), Joint.r_knee: (0.0, -1.0, 0.0),
+    Joint.l_ankle: (0.0, -1.0, 0.0), Joint.r_ankle: (0.0, -1.0, 0.0),
+    Joint.l_foot: (0.0, -0.25, 1.0), Joint.r_foot: (0.0, -0.25, 1.0),  # toes forward, a little down
+    Joint.l_shoulder: (1.0, 0.0, 0.0), Joint.r_shoulder: (-1.0, 0.0, 0.0),  # collar -> shoulder
+    Joint.l_elbow: (1.0, 0.0, 0.0), Joint.r_elbow: (-1.0, 0.0, 0.0),
+    Joint.l_wrist: (1.0, 0.0, 0.0), Joint.r_wrist: (-1.0, 0.0, 0.0),
+}
+
+
+def _rest_alignment(rest: torch.Tensor) -> torch.Tensor:
+    """(22, 3) target rest positions -> (22, 3, 3) rotations A_j with A_j d_c = the rest bone
+    direction of j's child c, d_c from T_POSE_DIRECTIONS (smallest such rotation).
+
+    The pelvis keeps its rest (every source rests upright facing +Z); a joint whose
+    child bone has no standard direction or no length, and every leaf, takes its
+    parent's A, so the bones it carries rigidly stay as they were.
+    """
+    align = torch.eye(3, dtype=rest.dtype).repeat(NUM_JOINTS, 1, 1)
+    for j in range(1, NUM_JOINTS):
+        align[j] = align[PARENTS[j]]
+        aims = [c for c in _children(j) if c in T_POSE_DIRECTIONS]
+        if len(aims) != 1:
+            continue
+        bone = rest[aims[0]] - rest[j]
+        if torch.linalg.norm(bone) <= _MIN_BONE:
+            continue
+        standard = torch.tensor(T_POSE_DIRECTIONS[aims[0]], dtype=rest.dtype)
+        align[j] = _swing(standard[None], bone[None])[0]
+    return align
 
 
 def _children(joint: int) -> list[int]:

@@ -44,7 +44,7 @@ class AGRoL(nn.Module):
         self.out = nn.Linear(d, cfg.motion_dim)
 
     def forward(self, x_t: Tensor, t: Tensor, cond: Tensor) -> Tensor:
-        emb = self.embed(t)  # (B, D)
+        emb = self.embed(t).to(x_t.dtype)  # (B, D); the sinusoid is fp32: follow the data (bf16 inference)
         f = torch.cat([self.sparse_in(cond), self.motion_in(x_t)], dim=-1)  # (B, N, 2D)
         for block in self.blocks:
             f = block(f, emb)  # (B, N, D)

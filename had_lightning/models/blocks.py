@@ -77,6 +77,18 @@ class BasicBlock(nn.Module):
         x = self.in_proj(x)  # (B, N, D)
         if self.emb_proj is not None:
             x = x + self.emb_proj(emb)[:, None, :]  # (B, 1, D) over all frames
-        x = x + self.act(self.mix_time(self.norm_time(x)))  # Conv1d sees (B, C=N, L=D)
+        x = x + self.act(self._mix_time(self.norm_time(x)))
         x = x + self.act(self.mix_feat(self.norm_feat(x)))
         return x
+
+    def _mix_time(self, h: Tensor) -> Tensor:
+        """The N->N kernel-1 Conv1d, (B, N, D) -> (B, N, D), as one batched matmul W (N, N) @ h.
+
+        The same map as ``self.mix_time(h)`` (the Conv1d keeps the parameters, so
+        checkpoints are unchanged) but 2x faster in fp32 and ~3x in bf16 on CPU, where
+        oneDNN runs a kernel-1 convolution of this shape far below matmul speed
+        (``python -m had_lightning bench``, "Speed" in the README).
+        """
+        weight = self.mix_time.weight[..., 0]  # (N, N)
+        bias = self.mix_time.bias[:, None]  # (N, 1), broadcast over D
+        return torch.baddbmm(bias, weight.expand(h.shape[0], -1, -1), h)  # (B, N, D)

@@ -252,7 +252,7 @@ class HAN(nn.Module):
         self.hmr = HierarchicalMotionRefinement(cfg) if cfg.hmr else None
 
     def forward(self, x_t: Tensor, t: Tensor, cond: Tensor) -> HANOutput:
-        emb = self.embed(t)  # (B, D)
+        emb = self.embed(t).to(x_t.dtype)  # (B, D); the sinusoid is fp32: follow the data (bf16 inference)
         f_l = self.lsm(x_t, cond, emb)  # (B, N, D)
         f_i = self.ife(f_l, emb) if self.ife is not None else f_l  # (B, N, D)
         f_t = self.tfp(f_i, emb) if self.tfp is not None else f_i  # (B, N, D)

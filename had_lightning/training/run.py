@@ -17,7 +17,8 @@ import torch
 import yaml
 from lightning.pytorch.callbacks import ModelCheckpoint
 
-from ..config import ConfigError, ExperimentConfig, LoggerKind, from_container, to_container, to_yaml
+from ..config import (ConfigError, ExperimentConfig, LoggerKind, apply_overrides, from_container, to_container,
+                      to_yaml)
 from ..data.datamodule import MotionDataModule
 from ..data.dataset import MotionCache
 from ..evaluation import EvalResult, MeanPosePredictor, evaluate, evaluate_ground_truth, render_table
@@ -42,8 +43,12 @@ def _loggers(cfg: ExperimentConfig, run_dir: Path) -> list:
     return out
 
 
-def fit(cfg: ExperimentConfig) -> Path:
-    """Train ``cfg`` in ``cfg.run_dir`` (resuming from its last.ckpt); returns the run folder."""
+def fit(cfg: ExperimentConfig, callbacks: list[L.Callback] = ()) -> Path:
+    """Train ``cfg`` in ``cfg.run_dir`` (resuming from its last.ckpt); returns the run folder.
+
+    ``callbacks`` run after the HAD validation callback at each epoch's end, so they see
+    its ``val/<method>/<metric>`` values (the sweeps' pruning callback reads them).
+    """
     run_dir = Path(cfg.run_dir)
     ckpt_dir = run_dir / "checkpoints"
     last = ckpt_dir / "last.ckpt"
@@ -79,7 +84,7 @@ def fit(cfg: ExperimentConfig) -> Path:
         precision=cfg.train.precision, accelerator=t.accelerator, devices=t.devices, strategy=t.strategy,
         num_nodes=t.num_nodes, log_every_n_steps=t.log_every_n_steps, enable_progress_bar=t.enable_progress_bar,
         deterministic=t.deterministic, gradient_clip_val=cfg.train.optim.grad_clip or None,
-        callbacks=[validation, best, resume], logger=_loggers(cfg, run_dir), limit_val_batches=0,
+        callbacks=[validation, *callbacks, best, resume], logger=_loggers(cfg, run_dir), limit_val_batches=0,
         num_sanity_val_steps=0, enable_model_summary=t.enable_progress_bar,
         use_distributed_sampler=False,  # MotionDataModule shards its crops itself (in order)
     )
@@ -134,14 +139,30 @@ def find_checkpoint(run_dir: str | Path) -> Path:
     raise FileNotFoundError(f"no best.ckpt or last.ckpt under {ckpts}")
 
 
+#: Config groups an evaluation may change on a trained module: how it is sampled and scored.
+EVAL_OVERRIDE_GROUPS = ("sampler", "eval")
+
+
+def with_eval_overrides(cfg: ExperimentConfig, overrides: list[str]) -> ExperimentConfig:
+    """``cfg`` with ``sampler.*`` / ``eval.*`` overrides (Tables 3 and 4: no retraining)."""
+    for item in overrides:
+        if item.split("=", 1)[0].split(".", 1)[0] not in EVAL_OVERRIDE_GROUPS:
+            raise ConfigError(f"config error: {item!r}: an evaluation can only change "
+                              f"{', '.join(g + '.*' for g in EVAL_OVERRIDE_GROUPS)} (the rest needs a new fit)")
+    return apply_overrides(cfg, overrides)
+
+
 def test(checkpoint: str | Path, cache_dir: str | None = None, split: str = "test", out_dir: str | Path | None = None,
-         methods: list[str] | None = None) -> dict[str, dict[str, float]]:
+         methods: list[str] | None = None, overrides: list[str] = ()) -> dict[str, dict[str, float]]:
     """Protocol evaluation of a trained module on a prepared dataset's ``split``.
 
+    ``overrides``: ``sampler.*`` / ``eval.*`` ``key=value`` items (e.g. ``sampler.steps=5``).
     Writes ``metrics.json`` ({method: {metric: value}}) and ``metrics.md`` into
     ``out_dir`` (default: the run folder above the checkpoint).
     """
     module = load_module(checkpoint)
+    if overrides:
+        module.cfg = with_eval_overrides(module.cfg, list(overrides))
     cfg = module.cfg
     cache = MotionCache(cache_dir or cfg.data.cache_dir, cfg.data.skeleton)
     sequences = cache.split_features(split)

@@ -1,0 +1,7 @@
+"""Optuna sweeps over ``fit``/``test`` and the paper's tables built from them.
+
+``spec`` parses a sweep file, ``objective`` runs one trial, ``launch`` holds storages
+and workers, ``pruning`` is the Lightning pruning callback, ``paper`` the paper's
+numbers, ``tables``/``claims``/``plots`` what the notebooks and RESULTS.md show.
+Nothing is imported here, so ``tables`` stays free of Lightning.
+"""

@@ -1,0 +1,104 @@
+"""The directions the paper claims in Sec. 4.5, checked on our numbers.
+
+Each claim is "row A is lower than row B on metric m" (every metric is lower-is-better).
+``holds`` compares our means; ``clear`` says whether the gap is bigger than the two rows'
+stds added (None when a row has fewer than 2 seeds): a claim that holds but is not clear
+is within the seed noise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..metrics.functional import METRIC_INFO
+from .tables import PaperTable
+
+
+@dataclass
+class Claim:
+    text: str
+    lower: str  # row key expected lower
+    higher: str
+    metric: str
+    holds: bool | None = None  # None: a row is missing
+    clear: bool | None = None
+    ours: tuple[float, float] | None = None
+    paper: tuple[float, float] | None = None
+
+    def verdict(self) -> str:
+        if self.holds is None:
+            return "not measured"
+        if not self.holds:
+            return "does not hold"
+        return {True: "holds", False: "holds within noise", None: "holds (1 seed)"}[self.clear]
+
+    def line(self) -> str:
+        name = METRIC_INFO[self.metric].name
+        ours = f"ours {self.ours[0]:.2f} vs {self.ours[1]:.2f}" if self.ours else "ours –"
+        theirs = f"paper {self.paper[0]:.2f} vs {self.paper[1]:.2f}" if self.paper else ""
+        return f"{self.text} ({name}; {ours}; {theirs}): **{self.verdict()}**"
+
+
+def check(table: PaperTable, claims: list[Claim]) -> list[Claim]:
+    for c in claims:
+        a, b = table.row(c.lower), table.row(c.higher)
+        if a is None or b is None:
+            continue
+        if a.paper.get(c.metric) is not None and b.paper.get(c.metric) is not None:
+            c.paper = (a.paper[c.metric], b.paper[c.metric])
+        sa, sb = a.ours.get(c.metric), b.ours.get(c.metric)
+        if sa is None or sb is None:
+            continue
+        c.ours = (sa.mean, sb.mean)
+        c.holds = sa.mean < sb.mean
+        if sa.std is not None and sb.std is not None:
+            c.clear = (sb.mean - sa.mean) > (sa.std + sb.std) if c.holds else None
+    return claims
+
+
+def _beats(text: str, lower: str, higher: str, metrics: tuple[str, ...]) -> list[Claim]:
+    return [Claim(text, lower, higher, m) for m in metrics]
+
+
+def table2_claims(table: PaperTable) -> list[Claim]:
+    return check(table, [
+        Claim("IFE improves MPJPE over LSM", "lsm_ife", "lsm", "mpjpe"),
+        Claim("IFE increases jitter over LSM", "lsm", "lsm_ife", "jitter"),
+        Claim("TFP reduces jitter over LSM", "lsm_tfp", "lsm", "jitter"),
+        Claim("SP is smoother than AP", "lsm_ife_tfp_sp", "lsm_ife_tfp_ap", "jitter"),
+        Claim("AP is more accurate than SP", "lsm_ife_tfp_ap", "lsm_ife_tfp_sp", "mpjpe"),
+        *_beats("IS helps HAN-SP", "han_sp_w_is", "han_sp_wo_is", ("mpjpe", "jitter")),
+        *_beats("IS helps HAN-AP", "han_ap_w_is", "han_ap_wo_is", ("mpjpe", "jitter")),
+        Claim("HAN-AP (w IS) is more accurate than HAN-SP (w IS)", "han_ap_w_is", "han_sp_w_is", "mpjpe"),
+        Claim("HAN-SP (w IS) is smoother than HAN-AP (w IS)", "han_sp_w_is", "han_ap_w_is", "jitter"),
+    ])
+
+
+def table3_claims(table: PaperTable) -> list[Claim]:
+    metrics = ("mpjre", "mpjpe", "mpjve", "jitter")
+    return check(table, [*_beats("AMR beats PMR", "amr_only", "pmr_only", metrics),
+                         *_beats("HAD beats AMR", "had", "amr_only", metrics),
+                         *_beats("HAD beats PMR", "had", "pmr_only", metrics)])
+
+
+def table4_claims(table: PaperTable) -> list[Claim]:
+    best = "0.25/8"
+    claims = [Claim(f"25 % PMR beats {share} at R = 8", best, f"{share}/8", "mpjpe") for share in ("0.5", "0.75")]
+    claims += [Claim(f"R = 8 beats R = {r}", best, f"0.25/{r}", m) for r in (2, 5, 10, 100, 1000)
+               for m in ("mpjpe", "jitter")]
+    return check(table, claims)
+
+
+def table5_claims(table: PaperTable) -> list[Claim]:
+    folds = sorted({r.key.split("/", 1)[1] for r in table.rows if r.key.startswith("had/") and r.n})
+    return check(table, [Claim(f"HAD beats AGRoL on {f}", f"had/{f}", f"agrol/{f}", m)
+                         for f in folds for m in ("mpjpe", "mpjve", "jitter")])
+
+
+CLAIMS = {"table2": table2_claims, "table3": table3_claims, "table4": table4_claims, "table5": table5_claims}
+
+
+def claims_markdown(table: PaperTable) -> str:
+    if table.name not in CLAIMS:
+        return ""
+    return "\n".join(f"- {c.line()}" for c in CLAIMS[table.name](table))

@@ -1,0 +1,98 @@
+"""``sweep`` and ``table``: the CLI commands of the sweeps (heavy imports inside each)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from .spec import SpecError, load_spec
+
+    try:
+        spec = load_spec(args.file)
+    except SpecError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    from ..config import ConfigError
+    from .launch import launch, open_storage, open_study, progress, quiet_optuna, work
+
+    quiet_optuna()
+    try:
+        if args.worker:  # one of --workers K's processes: the study exists already
+            study = open_study(spec, open_storage(args.storage, args.heartbeat), args.study_name, create=False)
+            work(spec, study, args.root, args.overrides, args.n_trials)
+            return 0
+        study, state = launch(spec, args.storage, args.workers, args.n_trials, args.overrides, args.study_name,
+                              args.heartbeat, args.root, fail_running_first=args.fail_running)
+    except (ConfigError, FileNotFoundError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(summary(study))
+    failed = [t.number for t in study.trials if t.state.name == "FAIL"
+              and t.number not in {n for u in study.trials for n in u.system_attrs.get("retry_history", [])}]
+    if state.left:
+        print(f"{state.left} trial(s) not finished ({state.running} running elsewhere)", file=sys.stderr)
+        return 1
+    if failed:
+        print(f"trial(s) {failed} failed (their error is in the log above)", file=sys.stderr)
+        return 1
+    return 0
+
+
+def summary(study) -> str:
+    lines = [f"study {study.study_name}: {len(study.trials)} trials", "| # | state | row | value | retry of |",
+             "|---:|---|---|---:|---:|"]
+    for t in study.trials:
+        value = f"{t.value:.4g}" if t.value is not None else "–"
+        retry = t.system_attrs.get("failed_trial", "")
+        lines.append(f"| {t.number} | {t.state.name} | {t.user_attrs.get('row', '')} | {value} | {retry} |")
+    return "\n".join(lines)
+
+
+def _table(args: argparse.Namespace) -> int:
+    from .claims import claims_markdown
+    from .tables import build
+
+    source = args.runs or args.study
+    try:
+        table = build(args.name, source, split=args.split, study_name=args.study_name)
+    except (FileNotFoundError, ValueError, KeyError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(table.to_markdown())
+    claims = claims_markdown(table)
+    if claims:
+        print("\n" + claims)
+    if args.out:
+        md, csv = table.write(args.out)
+        print(f"-> {md}, {csv}")
+    return 0
+
+
+def register(commands) -> None:
+    sweep = commands.add_parser("sweep", help="run an Optuna sweep (sweeps/NAME.yaml) over fit/test")
+    sweep.add_argument("file", help="sweep file, or the NAME of sweeps/NAME.yaml")
+    sweep.add_argument("--storage", help="sqlite:///F.db, journal:F.log or postgresql://... "
+                                         "(default: sqlite:///runs/sweeps/NAME.db)")
+    sweep.add_argument("--n-trials", type=int, help="trials the study needs in all (default: the grid, or n_trials)")
+    sweep.add_argument("--workers", type=int, default=1, help="processes on this machine working on the study")
+    sweep.add_argument("--study-name", help="default: the sweep's name")
+    sweep.add_argument("--root", help="folder of the trials' run folders (default: runs/sweeps/STUDY)")
+    sweep.add_argument("--heartbeat", type=int, default=30,
+                       help="seconds between a trial's heartbeats; stale after two (RDB storages)")
+    sweep.add_argument("--fail-running", action="store_true",
+                       help="first fail and retry every RUNNING trial (journal storage, all workers dead)")
+    sweep.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    sweep.add_argument("overrides", nargs="*", help="extra key=value overrides for every trial")
+    sweep.set_defaults(func=_sweep)
+
+    table = commands.add_parser("table", help="a paper table (table1..table5) from a study or run folders")
+    table.add_argument("name", choices=["table1", "table2", "table3", "table4", "table5"])
+    where = table.add_mutually_exclusive_group()
+    where.add_argument("--study", help="storage URL of the study (default: runs/sweeps/<sweep>/ trial folders)")
+    where.add_argument("--runs", nargs="+", help="run folders: metrics.json (table1) or trial folders (table2-5)")
+    table.add_argument("--study-name", help="the study, when the storage holds several")
+    table.add_argument("--split", default="test", help="which split's numbers (default: test)")
+    table.add_argument("--out", help="write OUT.md and OUT.csv")
+    table.set_defaults(func=_table)

@@ -1,0 +1,201 @@
+"""Storages, the study, and the worker loop: ``sweep`` runs on one process or K.
+
+Storage URLs:
+
+- none: ``sqlite:///runs/sweeps/NAME.db`` (one file per sweep, beside its run folders);
+- ``sqlite:///PATH`` or a ``PATH.db``; ``postgresql://user@host:port/db`` for workers on
+  several machines (any SQLAlchemy URL works): RDB storages, with Optuna's heartbeat;
+- ``journal:PATH`` (or a ``PATH.log``): Optuna's journal file, for file systems where
+  SQLite's locking is not to be trusted (NFS). Optuna 5.1 keeps no heartbeat there, so a
+  killed worker's trial stays RUNNING: re-run ``sweep`` with ``--fail-running`` once no
+  worker is alive to fail and retry it.
+
+Workers: every worker runs :func:`work` on the same study: fail any trial whose heartbeat
+went stale (its worker died; RetryHeartbeatStaleTrialCallback queues it again with the
+same params), then run one trial, until every trial the study needs has finished. A
+worker with nothing left to start but trials still running elsewhere waits, so that if
+one of those workers dies, someone is there to retry its trial.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import optuna
+from optuna.storages import RDBStorage, RetryHeartbeatStaleTrialCallback
+from optuna.trial import TrialState
+
+from .objective import Objective
+from .spec import REPO_ROOT, Direction, PrunerKind, SamplerKind, SweepSpec
+
+SWEEP_RUNS = REPO_ROOT / "runs" / "sweeps"
+#: Seconds between heartbeats of a running trial; a trial is stale after 2 of them.
+#: Long enough that a busy 2-core machine never misses one, short next to a training trial.
+DEFAULT_HEARTBEAT = 30
+MAX_RETRY = 3  # a trial whose worker keeps dying is not retried for ever
+
+
+def default_storage(spec: SweepSpec) -> str:
+    return f"sqlite:///{SWEEP_RUNS / (spec.name + '.db')}"
+
+
+def open_storage(url: str, heartbeat: int = DEFAULT_HEARTBEAT) -> optuna.storages.BaseStorage:
+    """A storage URL (see the module docstring) -> an Optuna storage."""
+    if url.startswith("journal:") or url.endswith((".log", ".journal")):
+        from optuna.storages.journal import JournalFileBackend, JournalStorage
+
+        path = Path(url.removeprefix("journal:"))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return JournalStorage(JournalFileBackend(str(path)))
+    if "://" not in url:
+        url = f"sqlite:///{Path(url).resolve()}"
+    engine_kwargs = {}
+    if url.startswith("sqlite:///"):
+        Path(url.removeprefix("sqlite:///")).parent.mkdir(parents=True, exist_ok=True)
+        engine_kwargs = {"connect_args": {"timeout": 60}}  # several workers write one file
+    return RDBStorage(url, engine_kwargs=engine_kwargs, heartbeat_interval=heartbeat, grace_period=2 * heartbeat,
+                      heartbeat_stale_trial_callback=RetryHeartbeatStaleTrialCallback(max_retry=MAX_RETRY))
+
+
+def make_sampler(spec: SweepSpec) -> optuna.samplers.BaseSampler:
+    if spec.sampler is SamplerKind.grid:
+        return optuna.samplers.GridSampler(spec.grid(), seed=0)
+    return optuna.samplers.TPESampler(seed=0, n_startup_trials=max(2, min(10, spec.total_trials() // 3)))
+
+
+def make_pruner(spec: SweepSpec) -> optuna.pruners.BasePruner:
+    if spec.pruner.kind is PrunerKind.median:
+        return optuna.pruners.MedianPruner(n_startup_trials=spec.pruner.n_startup_trials,
+                                           n_warmup_steps=spec.pruner.n_warmup_steps)
+    return optuna.pruners.NopPruner()
+
+
+def open_study(spec: SweepSpec, storage, study_name: str | None = None, extra: list[str] = (),
+               create: bool = True) -> optuna.Study:
+    name = study_name or spec.name
+    if create:
+        study = optuna.create_study(storage=storage, study_name=name, direction=spec.direction.value,
+                                    sampler=make_sampler(spec), pruner=make_pruner(spec), load_if_exists=True)
+        if "sweep" not in study.user_attrs:
+            study.set_user_attr("sweep", spec.to_dict())
+            study.set_user_attr("extra_overrides", list(extra))
+        if study.direction.name.lower() != Direction(spec.direction).value:
+            raise ValueError(f"study {name} exists with direction {study.direction.name.lower()}")
+        return study
+    return optuna.load_study(study_name=name, storage=storage, sampler=make_sampler(spec), pruner=make_pruner(spec))
+
+
+@dataclass
+class Progress:
+    needed: int  # trials (grid points) the study must finish
+    done: int  # finished for good: COMPLETE, PRUNED, or FAIL with no retry queued
+    running: int
+    waiting: int  # queued retries
+
+    @property
+    def left(self) -> int:
+        return max(self.needed - self.done, 0) + self.waiting
+
+    @property
+    def startable(self) -> int:
+        return max(self.needed - self.done - self.running, 0) + self.waiting
+
+
+def progress(study: optuna.Study, spec: SweepSpec, n_trials: int | None = None) -> Progress:
+    trials = study.get_trials(deepcopy=False)
+    retried = {n for t in trials for n in t.system_attrs.get("retry_history", [])}
+    finished = [t for t in trials if t.state in (TrialState.COMPLETE, TrialState.PRUNED)
+                or (t.state is TrialState.FAIL and t.number not in retried)]
+    running = [t for t in trials if t.state is TrialState.RUNNING]
+    waiting = sum(t.state is TrialState.WAITING for t in trials)
+    needed = n_trials if n_trials is not None else spec.total_trials()
+    if spec.sampler is SamplerKind.grid:
+        needed = min(needed, spec.grid_size())
+        done = len({t.system_attrs.get("grid_id", ("trial", t.number)) for t in finished})
+        live = {t.system_attrs.get("grid_id") for t in running} - {t.system_attrs.get("grid_id") for t in finished}
+        return Progress(needed, done, len(live), waiting)
+    return Progress(needed, len(finished), len(running), waiting)
+
+
+def _has_heartbeat(study: optuna.Study) -> bool:
+    from optuna.storages._heartbeat import is_heartbeat_enabled
+
+    return is_heartbeat_enabled(study._storage)
+
+
+def work(spec: SweepSpec, study: optuna.Study, root: Path, extra: list[str] = (), n_trials: int | None = None,
+         poll: float = 1.0) -> Progress:
+    """The worker loop: run the study's trials until it needs none (see the module docstring)."""
+    objective = Objective(spec, root, extra)
+    heartbeat = _has_heartbeat(study)
+    while True:
+        if heartbeat:
+            optuna.storages.fail_stale_trials(study)
+        state = progress(study, spec, n_trials)
+        if state.left == 0:
+            return state
+        if state.startable > 0:
+            # catch: a trial that raises is marked FAIL and the sweep goes on; the launcher reports it.
+            study.optimize(objective, n_trials=1, catch=(Exception,), gc_after_trial=True)
+        elif heartbeat:
+            time.sleep(poll)  # the last trials run elsewhere: wait in case their worker dies
+        else:
+            return state  # journal: nobody can tell a dead worker's RUNNING trial from a live one
+
+
+def fail_running(study: optuna.Study) -> list[int]:
+    """Fail every RUNNING trial and queue its retry (``--fail-running``: for a journal storage
+    after its workers died; never while a worker is alive)."""
+    retry = RetryHeartbeatStaleTrialCallback(max_retry=MAX_RETRY)
+    failed = []
+    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        if study._storage.set_trial_state_values(t._trial_id, state=TrialState.FAIL):
+            failed.append(t.number)
+            retry(study, study._storage.get_trial(t._trial_id))
+    return failed
+
+
+def launch(spec: SweepSpec, storage_url: str | None = None, workers: int = 1, n_trials: int | None = None,
+           extra: list[str] = (), study_name: str | None = None, heartbeat: int = DEFAULT_HEARTBEAT,
+           root: str | Path | None = None, fail_running_first: bool = False) -> tuple[optuna.Study, Progress]:
+    """Create (or load) the study and run it on ``workers`` processes; returns it and its progress."""
+    url = storage_url or default_storage(spec)
+    storage = open_storage(url, heartbeat)
+    study = open_study(spec, storage, study_name, extra)
+    root = Path(root) if root else SWEEP_RUNS / (study_name or spec.name)
+    if fail_running_first:
+        failed = fail_running(study)
+        if failed:
+            print(f"failed and queued again: trials {failed}")
+    if workers <= 1:
+        return study, work(spec, study, root, extra, n_trials)
+    procs = [subprocess.Popen(worker_command(spec, url, study.study_name, extra, n_trials, heartbeat, root),
+                              cwd=REPO_ROOT, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+             for _ in range(workers)]
+    for proc in procs:
+        proc.wait()
+    state = progress(study, spec, n_trials)
+    if state.left and _has_heartbeat(study):
+        # Every worker is gone (killed?) with trials unfinished: finish them here.
+        state = work(spec, study, root, extra, n_trials)
+    return study, state
+
+
+def worker_command(spec: SweepSpec, url: str, study_name: str, extra: list[str], n_trials: int | None,
+                   heartbeat: int, root: Path) -> list[str]:
+    cmd = [sys.executable, "-m", "had_lightning", "sweep", spec.source, "--storage", url, "--study-name",
+           study_name, "--heartbeat", str(heartbeat), "--root", str(root), "--worker"]
+    if n_trials is not None:
+        cmd += ["--n-trials", str(n_trials)]
+    return cmd + list(extra)
+
+
+def quiet_optuna() -> None:
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    logging.getLogger("lightning.pytorch").setLevel(logging.WARNING)

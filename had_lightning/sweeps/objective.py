@@ -1,0 +1,223 @@
+"""One trial: the sweep's overrides -> ``fit`` and/or ``test``, exactly as the commands run them.
+
+A trial runs one config per seed. Each run gets a folder under the sweep's root
+(``runs/sweeps/NAME/<row>-seed<S>-<hash>``) holding what ``fit``/``test`` write and a
+``trial.json`` record (row, seed, overrides, the commands that redo it by hand, the
+metrics per split). The same record goes into the trial's ``records`` user attribute, so
+the tables can be built from the study or from the folders alike.
+
+- ``train``: ``fit(load_config([], overrides + [run_dir=…]))``, then ``test`` of its
+  best checkpoint on ``test_split``. The objective is the val metric at the best
+  checkpoint (``val_history.jsonl``), never the test one. A killed trial's retry has
+  the same folder, so its ``fit`` resumes from ``last.ckpt``.
+- ``evaluate``: ``test(checkpoint, split, overrides=[sampler.*…])`` on each of
+  ``splits``, no training. The method scored is the sampler plan (``had``,
+  ``pmr_only``, ``amr_only``: Table 3's rows); the objective is the first split's.
+- ``synthetic``: no model, a value made from the overrides after ``seconds`` of sleep
+  (tests of storages and workers).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shlex
+import socket
+import time
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import optuna
+
+from ..metrics.functional import METRIC_KEYS
+from .spec import SEED_PARAM, Distribution, SamplerKind, SweepKind, SweepSpec, run_slug
+
+#: The sampler plans an evaluate trial can score, by ``sampler.phases`` value (PhasePlan).
+PLAN_METHODS = ("had", "pmr_only", "amr_only")
+RECORD_FILE = "trial.json"
+
+
+def cli_command(*args: str) -> str:
+    return shlex.join(["python", "-m", "had_lightning", *args])
+
+
+def suggest(trial: optuna.Trial, spec: SweepSpec) -> dict[str, Any]:
+    """The trial's params: every axis (and, on a grid, the seed)."""
+    params: dict[str, Any] = {}
+    for key, axis in spec.space.items():
+        if spec.sampler is SamplerKind.grid:
+            params[key] = trial.suggest_categorical(key, spec.grid()[key])
+        elif isinstance(axis, Distribution) and axis.choices is not None:
+            params[key] = trial.suggest_categorical(key, axis.choices)
+        elif isinstance(axis, Distribution) and axis.integer:
+            params[key] = trial.suggest_int(key, int(axis.low), int(axis.high), log=axis.log,
+                                            step=int(axis.step or 1))
+        else:
+            params[key] = trial.suggest_float(key, axis.low, axis.high, log=axis.log, step=axis.step)
+    if spec.sampler is SamplerKind.grid:
+        params[SEED_PARAM] = trial.suggest_categorical(SEED_PARAM, spec.seeds)
+    return params
+
+
+@dataclass
+class RunRecord:
+    """One (row, seed) run of a trial: what the tables read."""
+
+    sweep: str
+    table: str
+    row: str
+    seed: int
+    params: dict[str, Any]
+    overrides: list[str]  # seed included
+    folder: str
+    commands: list[str]
+    method: str
+    value: float  # the objective's metric on the first split (val)
+    metrics: dict[str, dict[str, dict[str, float]]]  # split -> method -> metric -> value
+    sampler: dict[str, Any]  # the effective sampler config (steps, pmr_share, phases)
+    seconds: float
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+class Objective:
+    """``objective(trial) -> float`` for ``study.optimize``."""
+
+    def __init__(self, spec: SweepSpec, root: str | Path, extra_overrides: list[str] = ()) -> None:
+        self.spec = spec
+        self.root = Path(root)
+        self.extra = list(extra_overrides)
+
+    def __call__(self, trial: optuna.Trial) -> float:
+        spec = self.spec
+        params = suggest(trial, spec)
+        seeds = [params.pop(SEED_PARAM)] if spec.sampler is SamplerKind.grid else list(spec.seeds)
+        row = spec.row_label(params)
+        overrides = spec.overrides_for(params) + self.extra
+        trial.set_user_attr("row", row)
+        trial.set_user_attr("worker", {"host": socket.gethostname(), "pid": os.getpid()})
+        records = []
+        for i, seed in enumerate(seeds):
+            run_overrides = overrides + [f"{spec.seed_key}={seed}"]
+            folder = self.root / run_slug(row, seed, run_overrides)
+            # Pruning watches the first seed's validations only (later seeds would restart the curve).
+            record = self.run(trial if i == 0 else None, row, seed, params, run_overrides, folder)
+            records.append(record)
+            trial.set_user_attr("records", [r.to_dict() for r in records])
+            print(f"[{spec.name} #{trial.number}] {row} seed {seed}: {spec.metric} = {record.value:.4g}"
+                  f"  (redo: {' && '.join(record.commands)})", flush=True)
+        return math.fsum(r.value for r in records) / len(records)
+
+    def run(self, trial: optuna.Trial | None, row: str, seed: int, params: dict, overrides: list[str],
+            folder: Path) -> RunRecord:
+        folder.mkdir(parents=True, exist_ok=True)
+        start = time.time()
+        kind = self.spec.kind
+        if kind is SweepKind.train:
+            method, value, metrics, sampler, commands = self._train(trial, overrides, folder)
+        elif kind is SweepKind.evaluate:
+            method, value, metrics, sampler, commands = self._evaluate(overrides, folder)
+        else:
+            method, value, metrics, sampler, commands = self._synthetic(overrides, folder)
+        record = RunRecord(sweep=self.spec.name, table=self.spec.table, row=row, seed=seed, params=params,
+                           overrides=overrides, folder=str(folder), commands=commands, method=method, value=value,
+                           metrics=metrics, sampler=sampler, seconds=round(time.time() - start, 2))
+        (folder / RECORD_FILE).write_text(json.dumps(record.to_dict(), indent=1))
+        return record
+
+    # ---- train: fit, then test the best checkpoint -----------------------------------
+    def _train(self, trial, overrides: list[str], folder: Path):
+        from ..config import load_config, to_container
+        from ..training.run import fit, test
+        from .pruning import OptunaPruning
+
+        spec = self.spec
+        overrides = overrides + [f"run_dir={folder}"]
+        cfg = load_config([], overrides)
+        method = cfg.method.value  # the run's primary method (HAD for the pair)
+        callbacks = []
+        if trial is not None and spec.pruner.kind.value != "none":
+            callbacks.append(OptunaPruning(trial, f"val/{method}/{spec.metric}"))
+        fit(cfg, callbacks=callbacks)
+        val = best_validation(folder, method)
+        ckpt = folder / "checkpoints" / "best.ckpt"
+        out = folder / spec.test_split
+        tested = test(ckpt, split=spec.test_split, out_dir=out, methods=[method])
+        metrics = {"val": {method: val}, spec.test_split: _keep(tested, method)}
+        commands = [cli_command("fit", *overrides),
+                    cli_command("test", "--ckpt", str(ckpt), "--split", spec.test_split, "--out", str(out),
+                                "--method", method)]
+        return method, val[spec.metric], metrics, to_container(cfg)["sampler"], commands
+
+    # ---- evaluate: test a checkpoint under sampler overrides -------------------------
+    def _evaluate(self, overrides: list[str], folder: Path):
+        from ..config import to_container
+        from ..training.run import test, with_eval_overrides
+
+        spec = self.spec
+        ckpt = resolve(spec.checkpoint)
+        cfg = with_eval_overrides(checkpoint_config(ckpt), overrides)
+        method = cfg.sampler.phases.value
+        if method not in PLAN_METHODS:
+            raise ValueError(f"an evaluate sweep scores HAD's sampler plans {PLAN_METHODS}, not {method!r}")
+        metrics, commands = {}, []
+        for split in spec.splits:
+            out = folder / split
+            args = ["test", "--ckpt", str(ckpt), "--split", split, "--out", str(out), "--method", method]
+            if spec.cache_dir:
+                args += ["--cache", str(resolve(spec.cache_dir))]
+            tested = test(ckpt, cache_dir=str(resolve(spec.cache_dir)) if spec.cache_dir else None, split=split,
+                          out_dir=out, methods=[method], overrides=overrides)
+            metrics[split] = _keep(tested, method)
+            commands.append(cli_command(*args, *overrides))
+        value = metrics[spec.splits[0]][method][spec.metric]
+        return method, value, metrics, to_container(cfg)["sampler"], commands
+
+    # ---- synthetic: no model ---------------------------------------------------------
+    def _synthetic(self, overrides: list[str], folder: Path):
+        deadline = time.time() + self.spec.seconds
+        while time.time() < deadline:  # short sleeps: a kill lands mid-trial, heartbeats keep going
+            time.sleep(0.05)
+        base = zlib.crc32(json.dumps(overrides).encode()) / 2**32
+        values = {key: round(1.0 + base + i / 10, 6) for i, key in enumerate(METRIC_KEYS)}
+        metrics = {split: {"synthetic": values, "GT": {"gt_jitter": values["gt_jitter"]}} for split in self.spec.splits}
+        return "synthetic", values[self.spec.metric], metrics, {}, [f"(synthetic) {' '.join(overrides)}"]
+
+
+def _keep(tested: dict[str, dict[str, float]], method: str) -> dict[str, dict[str, float]]:
+    """The method's metrics and the GT row (its jitter is the reference the tables show)."""
+    return {name: tested[name] for name in (method, "GT") if name in tested}
+
+
+def best_validation(run_dir: Path, method: str) -> dict[str, float]:
+    """The val metrics of ``method`` at the validation with its lowest MPJPE (what
+    ``best.ckpt`` holds: ModelCheckpoint monitors ``val/<method>/mpjpe``)."""
+    lines = (Path(run_dir) / "val_history.jsonl").read_text().splitlines()
+    records = [json.loads(line)[method] for line in lines if line.strip()]
+    if not records:
+        raise ValueError(f"{run_dir}: no validation was logged")
+    return min(records, key=lambda r: (math.isnan(r["mpjpe"]), r["mpjpe"]))
+
+
+def resolve(path: str | Path) -> Path:
+    """A sweep file's relative path is relative to the repository (as the defaults are)."""
+    from .spec import REPO_ROOT
+
+    path = Path(path)
+    return path if path.is_absolute() or path.exists() else REPO_ROOT / path
+
+
+def checkpoint_config(ckpt: Path):
+    """The ExperimentConfig a checkpoint was trained with (without building its networks)."""
+    import torch
+
+    from ..config import from_container
+
+    if not ckpt.exists():
+        raise FileNotFoundError(f"no checkpoint at {ckpt}")
+    data = torch.load(ckpt, map_location="cpu", weights_only=True)
+    return from_container(data["hyper_parameters"]["config"])

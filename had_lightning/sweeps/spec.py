@@ -1,0 +1,278 @@
+"""A sweep file (``sweeps/NAME.yaml``) as a dataclass, and its search space.
+
+A sweep file says what one trial runs and what the study searches over::
+
+    name: table4_pmr_steps          # the study's name (and runs/sweeps/NAME.db, runs/sweeps/NAME/)
+    kind: evaluate                  # train: fit + test per trial; evaluate: test a checkpoint
+    table: table4                   # the paper table it fills (tables.py)
+    metric: mpjpe                   # a METRIC_KEYS key, of the trial's method, on the first split
+    direction: minimize
+    sampler: grid                   # grid (optuna GridSampler) or tpe
+    checkpoint: runs/had/checkpoints/best.ckpt   # evaluate only
+    splits: [val, test]             # evaluate: scored in turn; the objective is the first's
+    seeds: [1234, 1235, 1236]       # eval.seed (evaluate) or train.seed (train)
+    overrides: [sampler.kind=ancestral]          # fixed key=value overrides of every trial
+    space:
+      row:                          # a named choice: each label is a set of overrides
+        share25_r8: [sampler.pmr_share=0.25, sampler.steps=8]
+      sampler.eta: [0.0]            # a plain axis: the key takes each value
+
+With ``sampler: grid`` the grid is the product of the axes and the seeds (``seed`` is an
+axis), so each (row, seed) is one trial. With ``sampler: tpe`` an axis is a distribution
+(``{low, high, log, step}`` or ``{choices: [...]}``) and a trial runs every seed in turn,
+its value the mean over them.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from enum import Enum
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ..metrics.functional import METRIC_KEYS
+
+REPO_ROOT = Path(__file__).resolve().parents[2]  # as data.datamodule's, without importing Lightning
+SWEEP_DIR = REPO_ROOT / "sweeps"
+#: The grid axis (and trial param) that holds the seed.
+SEED_PARAM = "seed"
+#: The grid axis of named override sets that labels a trial's table row.
+ROW_PARAM = "row"
+
+
+class SweepKind(str, Enum):
+    train = "train"  # fit(cfg) with the trial's overrides, then test the best checkpoint
+    evaluate = "evaluate"  # test(checkpoint, overrides=...) on each split: no retraining
+    synthetic = "synthetic"  # no model: a made-up value after a pause (storage and worker tests)
+
+
+class SamplerKind(str, Enum):
+    grid = "grid"
+    tpe = "tpe"
+
+
+class Direction(str, Enum):
+    minimize = "minimize"
+    maximize = "maximize"
+
+
+class PrunerKind(str, Enum):
+    none = "none"
+    median = "median"
+
+
+@dataclass
+class PrunerSpec:
+    kind: PrunerKind = PrunerKind.none
+    n_startup_trials: int = 3  # trials that finish before any is pruned
+    n_warmup_steps: int = 1  # validations of a trial before it may be pruned
+
+
+@dataclass
+class Distribution:
+    """One TPE axis: a float/int range or a categorical."""
+
+    low: float | None = None
+    high: float | None = None
+    log: bool = False
+    step: float | None = None
+    integer: bool = False
+    choices: list | None = None
+
+
+@dataclass
+class SweepSpec:
+    name: str
+    kind: SweepKind
+    metric: str = "mpjpe"
+    direction: Direction = Direction.minimize
+    sampler: SamplerKind = SamplerKind.grid
+    table: str = ""
+    overrides: list[str] = field(default_factory=list)
+    seeds: list[int] = field(default_factory=lambda: [0])
+    # grid: {row: {label: [overrides]}} and/or {key: [values]}; tpe: {key: Distribution}
+    space: dict[str, Any] = field(default_factory=dict)
+    n_trials: int | None = None  # tpe: the budget; grid: default the whole grid
+    pruner: PrunerSpec = field(default_factory=PrunerSpec)
+    checkpoint: str = ""  # evaluate
+    cache_dir: str = ""  # evaluate: default the checkpoint's own cache
+    splits: list[str] = field(default_factory=lambda: ["val", "test"])  # evaluate
+    test_split: str = "test"  # train: the split the best checkpoint is tested on
+    seconds: float = 0.0  # synthetic: how long a trial pretends to work
+    description: str = ""
+    source: str = ""  # the file it came from
+
+    # ---- the search space ----------------------------------------------------------
+    @property
+    def seed_key(self) -> str:
+        return "train.seed" if self.kind is SweepKind.train else "eval.seed"
+
+    def grid(self) -> dict[str, list]:
+        """GridSampler's search space: {param: values}, seeds included (grid only)."""
+        out: dict[str, list] = {}
+        for key, axis in self.space.items():
+            out[key] = list(axis) if isinstance(axis, dict) else [_grid_value(v) for v in axis]
+        out[SEED_PARAM] = list(self.seeds)
+        return out
+
+    def grid_size(self) -> int:
+        return math.prod(len(v) for v in self.grid().values())
+
+    def total_trials(self) -> int:
+        if self.n_trials is not None:
+            return self.n_trials
+        if self.sampler is SamplerKind.grid:
+            return self.grid_size()
+        raise SpecError(f"{self.name}: a tpe sweep needs n_trials")
+
+    def overrides_for(self, params: dict[str, Any]) -> list[str]:
+        """The trial's overrides (seed excluded): fixed ones, then each axis in file order."""
+        out = list(self.overrides)
+        for key, axis in self.space.items():
+            if key not in params:
+                continue
+            value = params[key]
+            if isinstance(axis, dict) and self.sampler is SamplerKind.grid:
+                out += list(axis[value])
+            else:
+                out.append(f"{key}={_override_value(value)}")
+        return out
+
+    def row_label(self, params: dict[str, Any]) -> str:
+        """What a table row is called: the named choices' labels, else key=value of the axes."""
+        parts = []
+        for key, axis in self.space.items():
+            if key in params:
+                named = isinstance(axis, dict) and self.sampler is SamplerKind.grid
+                parts.append(str(params[key]) if named else f"{key}={params[key]}")
+        return ",".join(parts) or "default"
+
+    def to_dict(self) -> dict:
+        data = asdict(self)
+        data["space"] = {k: (asdict(v) if isinstance(v, Distribution) else v) for k, v in self.space.items()}
+        return json.loads(json.dumps(data, default=lambda e: e.value))
+
+
+class SpecError(ValueError):
+    """A sweep file that does not parse; ``str()`` is one line."""
+
+
+def _grid_value(value: Any) -> Any:
+    # GridSampler keeps str/int/float/bool/None; a list (e.g. TFP scales) travels as its override text.
+    return value if value is None or isinstance(value, (str, int, float, bool)) else _override_value(value)
+
+
+def _override_value(value: Any) -> str:
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(_override_value(v) for v in value) + "]"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return str(value)
+
+
+def run_slug(label: str, seed: int, overrides: list[str]) -> str:
+    """A trial's folder name: readable label and seed, plus a hash of every override, so a
+    changed sweep file never resumes another config's run folder."""
+    digest = hashlib.sha1(json.dumps([overrides, seed]).encode()).hexdigest()[:8]
+    safe = "".join(c if c.isalnum() or c in "-_.=" else "_" for c in label.replace(",", "-"))[:80]
+    return f"{safe}-seed{seed}-{digest}"
+
+
+_KNOWN = {"name", "kind", "metric", "direction", "sampler", "table", "overrides", "seeds", "space", "n_trials",
+          "pruner", "checkpoint", "cache_dir", "splits", "test_split", "seconds", "description"}
+
+
+def _enum(cls, value, where: str):
+    try:
+        return cls(value)
+    except ValueError:
+        raise SpecError(f"{where}: {value!r} is not one of {[m.value for m in cls]}") from None
+
+
+def parse_spec(data: dict, source: str = "") -> SweepSpec:
+    """A sweep file's mapping -> SweepSpec, or SpecError naming the bad key."""
+    where = source or "sweep"
+    unknown = set(data) - _KNOWN
+    if unknown:
+        raise SpecError(f"{where}: unknown key(s) {sorted(unknown)} (known: {sorted(_KNOWN)})")
+    if "name" not in data or "kind" not in data:
+        raise SpecError(f"{where}: needs 'name' and 'kind'")
+    spec = SweepSpec(name=str(data["name"]), kind=_enum(SweepKind, data["kind"], f"{where}: kind"), source=source)
+    spec.metric = str(data.get("metric", spec.metric))
+    if spec.metric not in METRIC_KEYS:
+        raise SpecError(f"{where}: metric {spec.metric!r} is not one of {list(METRIC_KEYS)}")
+    spec.direction = _enum(Direction, data.get("direction", "minimize"), f"{where}: direction")
+    spec.sampler = _enum(SamplerKind, data.get("sampler", "grid"), f"{where}: sampler")
+    for key in ("table", "checkpoint", "cache_dir", "test_split", "description"):
+        if data.get(key) is not None:
+            setattr(spec, key, str(data[key]))
+    spec.overrides = [str(o) for o in data.get("overrides") or []]
+    spec.seeds = [int(s) for s in data.get("seeds") or [0]]
+    spec.splits = [str(s) for s in data.get("splits") or spec.splits]
+    spec.seconds = float(data.get("seconds", 0.0))
+    spec.n_trials = int(data["n_trials"]) if data.get("n_trials") is not None else None
+    pruner = data.get("pruner") or {}
+    if isinstance(pruner, str):
+        pruner = {"kind": pruner}
+    spec.pruner = PrunerSpec(kind=_enum(PrunerKind, pruner.get("kind", "none"), f"{where}: pruner.kind"),
+                             n_startup_trials=int(pruner.get("n_startup_trials", 3)),
+                             n_warmup_steps=int(pruner.get("n_warmup_steps", 1)))
+    spec.space = _parse_space(data.get("space") or {}, spec.sampler, where)
+    for item in spec.overrides + [o for axis in spec.space.values() if isinstance(axis, dict)
+                                  for opts in axis.values() if isinstance(opts, list) for o in opts]:
+        if "=" not in item:
+            raise SpecError(f"{where}: override {item!r} is not key=value")
+    if spec.kind is SweepKind.evaluate and not spec.checkpoint:
+        raise SpecError(f"{where}: an evaluate sweep needs 'checkpoint'")
+    if spec.sampler is SamplerKind.tpe and spec.n_trials is None:
+        raise SpecError(f"{where}: a tpe sweep needs n_trials")
+    if SEED_PARAM in spec.space:
+        raise SpecError(f"{where}: {SEED_PARAM!r} is not an axis; list the seeds under 'seeds'")
+    return spec
+
+
+def _parse_space(space: dict, sampler: SamplerKind, where: str) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, axis in space.items():
+        if sampler is SamplerKind.grid:
+            if isinstance(axis, dict):  # named override sets
+                out[key] = {str(label): [str(o) for o in (opts or [])] for label, opts in axis.items()}
+            elif isinstance(axis, list) and axis:
+                out[key] = list(axis)
+            else:
+                raise SpecError(f"{where}: grid axis {key!r} needs a list of values or {{label: [overrides]}}")
+        else:
+            if not isinstance(axis, dict):
+                raise SpecError(f"{where}: tpe axis {key!r} needs {{low, high[, log, step, int]}} or {{choices}}")
+            extra = set(axis) - {"low", "high", "log", "step", "int", "choices"}
+            if extra:
+                raise SpecError(f"{where}: tpe axis {key!r}: unknown key(s) {sorted(extra)}")
+            if "choices" in axis:
+                dist = Distribution(choices=[_grid_value(c) for c in axis["choices"]])
+            elif "low" in axis and "high" in axis:
+                dist = Distribution(low=float(axis["low"]), high=float(axis["high"]), log=bool(axis.get("log", False)),
+                                    step=float(axis["step"]) if axis.get("step") is not None else None,
+                                    integer=bool(axis.get("int", False)))
+            else:
+                raise SpecError(f"{where}: tpe axis {key!r} needs low and high, or choices")
+            out[key] = dist
+    return out
+
+
+def load_spec(path: str | Path) -> SweepSpec:
+    """``sweeps/NAME.yaml`` (or a bare NAME) -> SweepSpec."""
+    path = Path(path)
+    if not path.exists() and not path.suffix:
+        path = SWEEP_DIR / f"{path}.yaml"
+    if not path.exists():
+        known = ", ".join(sorted(p.stem for p in SWEEP_DIR.glob("*.yaml")))
+        raise SpecError(f"no sweep file {path} (known: {known})")
+    data = yaml.safe_load(path.read_text()) or {}
+    if not isinstance(data, dict):
+        raise SpecError(f"{path}: a sweep file is a mapping")
+    return parse_spec(data, source=str(path))

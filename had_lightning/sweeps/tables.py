@@ -1,0 +1,278 @@
+"""The paper's Tables 1-5 from our runs: the paper's rows, columns and units, ours beside its.
+
+Sources: a study (any storage URL ``sweep`` takes) or a folder of trial folders (each
+with the ``trial.json`` a trial writes), for Tables 2-5; run folders with ``metrics.json``
+(``python -m had_lightning test``) for Table 1. Ours is the mean ± std (sample std, n-1)
+over the seeds a row has; ``n`` says how many.
+
+Imports neither Lightning nor the models, so notebooks and ``table`` start fast.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import statistics
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable
+
+from ..metrics.functional import METRIC_INFO
+from . import paper
+
+#: The sweep that fills each table (its default study and run folder are named after it).
+TABLE_SWEEPS = {"table2": "table2_components", "table3": "table3_phases", "table4": "table4_pmr_steps",
+                "table5": "table5_cross_dataset"}
+
+
+# ---- records ---------------------------------------------------------------------------
+def load_records(source: str | Path, study_name: str | None = None) -> list[dict]:
+    """Every finished run record of a study (storage URL) or under a folder (``trial.json`` files)."""
+    text = str(source)
+    if "://" in text or text.startswith("journal:") or text.endswith((".db", ".log", ".journal")):
+        return _study_records(text, study_name)
+    folder = Path(source)
+    if not folder.is_dir():
+        raise FileNotFoundError(f"no study or run folder at {source}")
+    return [json.loads(p.read_text()) for p in sorted(folder.rglob("trial.json"))]
+
+
+def _study_records(url: str, study_name: str | None) -> list[dict]:
+    import optuna
+    from optuna.trial import TrialState
+
+    from .launch import open_storage
+
+    storage = open_storage(url)
+    names = optuna.get_all_study_names(storage)
+    if study_name is None:
+        if len(names) != 1:
+            raise ValueError(f"{url} holds studies {names}: name one (--study-name)")
+        study_name = names[0]
+    study = optuna.load_study(study_name=study_name, storage=storage)
+    return [r for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+            for r in t.user_attrs.get("records", [])]
+
+
+@dataclass
+class Stat:
+    """Mean ± sample std over n seeds (std None for n = 1)."""
+
+    mean: float
+    std: float | None
+    n: int
+
+    @classmethod
+    def of(cls, values: Iterable[float]) -> Stat | None:
+        values = [float(v) for v in values if v is not None and not math.isnan(float(v))]
+        if not values:
+            return None
+        return cls(statistics.fmean(values), statistics.stdev(values) if len(values) > 1 else None, len(values))
+
+    def format(self, digits: int = 2) -> str:
+        return f"{self.mean:.{digits}f}" + (f" ± {self.std:.{digits}f}" if self.std is not None else "")
+
+
+@dataclass
+class Row:
+    key: str  # our row id (e.g. lsm_ife, had, 0.25/8, had/locomotion)
+    label: str  # the paper's wording
+    marks: dict[str, str] = field(default_factory=dict)  # extra columns (✓ marks, PMR %, R, dataset)
+    ours: dict[str, Stat | None] = field(default_factory=dict)
+    paper: dict[str, float | None] = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        return max((s.n for s in self.ours.values() if s is not None), default=0)
+
+
+@dataclass
+class PaperTable:
+    name: str
+    title: str
+    metrics: tuple[str, ...]
+    mark_columns: tuple[str, ...]
+    rows: list[Row]
+    notes: list[str] = field(default_factory=list)
+
+    def row(self, key: str) -> Row | None:
+        return next((r for r in self.rows if r.key == key), None)
+
+    def header(self) -> list[str]:
+        cols = ["Method", *self.mark_columns]
+        for m in self.metrics:
+            info = METRIC_INFO[m]
+            cols += [f"{info.name} ({info.unit}) ours", f"{info.name} paper"]
+        return cols + ["seeds"]
+
+    def cells(self, row: Row, digits: int = 2) -> list[str]:
+        out = [row.label, *[row.marks.get(c, "") for c in self.mark_columns]]
+        for m in self.metrics:
+            ours, theirs = row.ours.get(m), row.paper.get(m)
+            out += [ours.format(digits) if ours else "–", f"{theirs:.2f}" if theirs is not None else "–"]
+        return out + [str(row.n) if row.n else "–"]
+
+    def to_markdown(self, digits: int = 2) -> str:
+        head = self.header()
+        lines = [f"**{self.title}**", "", "| " + " | ".join(head) + " |",
+                 "|" + "---|" * (1 + len(self.mark_columns)) + "---:|" * (len(head) - 1 - len(self.mark_columns))]
+        lines += ["| " + " | ".join(self.cells(r, digits)) + " |" for r in self.rows]
+        return "\n".join(lines + ([""] + [f"- {n}" for n in self.notes] if self.notes else []))
+
+    def to_csv(self) -> str:
+        """Long form: one line per (row, metric): ours mean, std, n, and the paper's value."""
+        buf = io.StringIO()
+        writer = csv.writer(buf)
+        writer.writerow(["table", "row", "label", *self.mark_columns, "metric", "unit", "ours_mean", "ours_std",
+                         "n", "paper"])
+        for r in self.rows:
+            for m in self.metrics:
+                s = r.ours.get(m)
+                writer.writerow([self.name, r.key, r.label, *[r.marks.get(c, "") for c in self.mark_columns], m,
+                                 METRIC_INFO[m].unit, "" if s is None else f"{s.mean:.6g}",
+                                 "" if s is None or s.std is None else f"{s.std:.6g}", 0 if s is None else s.n,
+                                 "" if r.paper.get(m) is None else r.paper[m]])
+        return buf.getvalue()
+
+    def to_frame(self):
+        import pandas as pd
+
+        return pd.read_csv(io.StringIO(self.to_csv()))
+
+    def write(self, prefix: str | Path) -> tuple[Path, Path]:
+        prefix = Path(prefix)
+        prefix.parent.mkdir(parents=True, exist_ok=True)
+        md, csv_path = prefix.with_suffix(".md"), prefix.with_suffix(".csv")
+        md.write_text(self.to_markdown() + "\n")
+        csv_path.write_text(self.to_csv())
+        return md, csv_path
+
+
+def _stats(records: list[dict], split: str, metrics: Iterable[str]) -> dict[str, Stat | None]:
+    values = [r["metrics"][split][r["method"]] for r in records if split in r["metrics"]]
+    return {m: Stat.of(v[m] for v in values) for m in metrics}
+
+
+def _group(records: list[dict], key) -> dict[Any, list[dict]]:
+    out: dict[Any, list[dict]] = {}
+    for r in records:
+        out.setdefault(key(r), []).append(r)
+    return out
+
+
+def _check(records: list[dict], table: str) -> list[dict]:
+    others = sorted({r.get("table") for r in records} - {table, ""})
+    if others:
+        raise ValueError(f"records of {others} are no {table} records")
+    return records
+
+
+# ---- Table 1 ---------------------------------------------------------------------------
+def table1(run_dirs: Iterable[str | Path], split_note: str = "") -> PaperTable:
+    """Table 1 from run folders' ``metrics.json`` (several folders of one method: seeds)."""
+    by_method: dict[str, list[dict]] = {}
+    for d in run_dirs:
+        path = Path(d) / "metrics.json" if Path(d).is_dir() else Path(d)
+        for method, values in json.loads(path.read_text()).items():
+            by_method.setdefault(method, []).append(values)
+    rows = []
+    for key, theirs in paper.TABLE1.items():
+        ours = {m: Stat.of(v.get(m) for v in by_method.get(key, [])) for m in paper.TABLE1_COLUMNS}
+        if key == "GT":  # the ground truth's own jitter is the reference every method's is read against
+            ours |= {m: Stat.of(v.get(m) for v in by_method.get("GT", [])) for m in ("jitter", "upper_jitter", "lower_jitter")}
+        rows.append(Row(key, paper.DISPLAY.get(key, key), ours=ours, paper=dict(theirs)))
+    notes = ["paper: AMASS protocol 1; ours: " + (split_note or "the bundled CMU data's test split")]
+    return PaperTable("table1", "Table 1: comparison with the state of the art", paper.TABLE1_COLUMNS, (), rows, notes)
+
+
+# ---- Table 2 ---------------------------------------------------------------------------
+def table2(records: list[dict], split: str = "test") -> PaperTable:
+    groups = _group(_check(records, "table2"), lambda r: r["row"])
+    rows = []
+    for key, p in paper.TABLE2.items():
+        marks = {c: ("✓" if c in p["marks"].split() else "") for c in paper.TABLE2_COMPONENTS}
+        rows.append(Row(key, p["label"], marks, _stats(groups.get(key, []), split, paper.TABLE2_COLUMNS),
+                        {m: p[m] for m in paper.TABLE2_COLUMNS}))
+    return PaperTable("table2", "Table 2: HAN's components and intermediate supervision (IS)",
+                      paper.TABLE2_COLUMNS, paper.TABLE2_COMPONENTS, rows, [f"ours: {split} split"])
+
+
+# ---- Table 3 ---------------------------------------------------------------------------
+def table3(records: list[dict], split: str = "test") -> PaperTable:
+    groups = _group(_check(records, "table3"), lambda r: r["method"])
+    rows = []
+    for key, p in paper.TABLE3.items():
+        marks = {c: ("✓" if c in p["marks"].split() else "") for c in ("PMR", "AMR")}
+        rows.append(Row(key, p["label"], marks, _stats(groups.get(key, []), split, paper.TABLE34_COLUMNS),
+                        {m: p[m] for m in paper.TABLE34_COLUMNS}))
+    return PaperTable("table3", "Table 3: HAD's two sampling phases", paper.TABLE34_COLUMNS, ("PMR", "AMR"), rows,
+                      [f"ours: {split} split; ± is over the sampler's noise seeds on one trained pair"])
+
+
+# ---- Table 4 ---------------------------------------------------------------------------
+def table4(records: list[dict], split: str = "test") -> PaperTable:
+    groups = _group(_check(records, "table4"),
+                    lambda r: (round(float(r["sampler"]["pmr_share"]), 4), int(r["sampler"]["steps"])))
+    rows = []
+    for share, steps, theirs in paper.TABLE4:
+        rows.append(Row(f"{share:g}/{steps}", "HAD", {"PMR": f"{share:.0%}", "R": str(steps)},
+                        _stats(groups.get((share, steps), []), split, paper.TABLE34_COLUMNS), dict(theirs)))
+    known = {(s, r) for s, r, _ in paper.TABLE4}
+    for share, steps in sorted(set(groups) - known):  # settings the paper did not try
+        rows.append(Row(f"{share:g}/{steps}", "HAD", {"PMR": f"{share:.0%}", "R": str(steps)},
+                        _stats(groups[(share, steps)], split, paper.TABLE34_COLUMNS)))
+    return PaperTable("table4", "Table 4: share of PMR steps and number of sampling steps R",
+                      paper.TABLE34_COLUMNS, ("PMR", "R"), rows,
+                      [f"ours: {split} split; ± is over the sampler's noise seeds on one trained pair"])
+
+
+# ---- Table 5 ---------------------------------------------------------------------------
+def fold_of(record: dict) -> str:
+    return str(record["params"].get("fold", "default"))
+
+
+def table5(records: list[dict], split: str = "test") -> PaperTable:
+    """Rows: each method on each of our folds; the paper's AMASS rows beside ours where the fold is theirs."""
+    groups = _group(_check(records, "table5"), lambda r: (r["method"], fold_of(r)))
+    folds = sorted({f for _, f in groups}, key=lambda f: (f not in paper.AMASS_FOLDS, f))
+    rows = []
+    for method in ("agrol", "had"):
+        for fold in folds or []:
+            theirs = paper.TABLE5.get((method, paper.AMASS_FOLDS.get(fold, "")), {})
+            rows.append(Row(f"{method}/{fold}", paper.DISPLAY[method], {"test on": paper.AMASS_FOLDS.get(fold, fold)},
+                            _stats(groups.get((method, fold), []), split, paper.TABLE5_COLUMNS), dict(theirs)))
+        for (m, dataset), theirs in paper.TABLE5.items():
+            if m == method and dataset not in {paper.AMASS_FOLDS.get(f) for f in folds}:
+                rows.append(Row(f"{method}/{dataset}", paper.DISPLAY[method], {"test on": dataset + " (AMASS)"},
+                                {k: None for k in paper.TABLE5_COLUMNS}, dict(theirs)))
+    return PaperTable("table5", "Table 5: cross-dataset evaluation", paper.TABLE5_COLUMNS, ("test on",), rows,
+                      ["each fold trains on the other motion types (datasets) and tests on the held-out one",
+                       "the paper's rows are AMASS folds; the bundled folds are by motion type: compare HAD "
+                       "against AGRoL within a fold, not the values across"])
+
+
+BUILDERS = {"table2": table2, "table3": table3, "table4": table4, "table5": table5}
+
+
+def build(name: str, source: str | Path | Iterable[str | Path] | None = None, split: str = "test",
+          study_name: str | None = None) -> PaperTable:
+    """``table1`` from run folders; ``table2``..``table5`` from a study or a folder of trials
+    (default: ``runs/sweeps/<sweep>/``)."""
+    from .spec import REPO_ROOT
+
+    if name == "table1":
+        if source is None:
+            source = [p.parent for p in sorted((REPO_ROOT / "runs").glob("*/metrics.json"))]
+        runs = [source] if isinstance(source, (str, Path)) else list(source)
+        return table1(runs)
+    if name not in BUILDERS:
+        raise ValueError(f"no table {name!r} (tables: table1, {', '.join(BUILDERS)})")
+    if source is None:
+        source = REPO_ROOT / "runs" / "sweeps" / TABLE_SWEEPS[name]
+    if not isinstance(source, (str, Path)):
+        records = [r for s in source for r in load_records(s, study_name)]
+    else:
+        records = load_records(source, study_name)
+    return BUILDERS[name](records, split)
