@@ -19,7 +19,9 @@ from lightning.pytorch.callbacks import ModelCheckpoint
 
 from ..config import (ConfigError, ExperimentConfig, LoggerKind, apply_overrides, from_container, to_container,
                       to_yaml)
-from ..data.datamodule import MotionDataModule
+from ..data.cache import prepare
+from ..data.datamodule import DataConfig, MotionDataModule
+from ..data.splits import load_split
 from ..data.dataset import MotionCache
 from ..evaluation import EvalResult, MeanPosePredictor, evaluate, evaluate_ground_truth, render_table
 from .callbacks import ProtocolValidation, evaluate_sharded
@@ -150,6 +152,20 @@ def with_eval_overrides(cfg: ExperimentConfig, overrides: list[str]) -> Experime
             raise ConfigError(f"config error: {item!r}: an evaluation can only change "
                               f"{', '.join(g + '.*' for g in EVAL_OVERRIDE_GROUPS)} (the rest needs a new fit)")
     return apply_overrides(cfg, overrides)
+
+
+def _usable_cache(cache_dir: str | None, cfg: ExperimentConfig) -> Path:
+    """The cache to evaluate on: the one asked for, else the run's, else (a checkpoint from
+    another machine) this checkout's default cache, prepared from the default data if missing."""
+    if cache_dir:
+        return Path(cache_dir)
+    if (Path(cfg.data.cache_dir) / "manifest.json").exists():
+        return Path(cfg.data.cache_dir)
+    defaults = DataConfig()
+    split = cfg.data.split if Path(cfg.data.split).exists() else defaults.split
+    if not (Path(defaults.cache_dir) / "manifest.json").exists():
+        prepare([Path(s) for s in defaults.sources], Path(defaults.cache_dir), load_split(split))
+    return Path(defaults.cache_dir)
 
 
 def test(checkpoint: str | Path, cache_dir: str | None = None, split: str = "test", out_dir: str | Path | None = None,
