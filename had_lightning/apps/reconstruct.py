@@ -22,7 +22,8 @@ import torch
 
 from ..geometry import JOINT_NAMES, NUM_JOINTS, ROT6D_DIM, Joint, matrix_to_axis_angle, rot6d_to_matrix
 from ..evaluation.loop import head_aligned_positions, predict_sequences
-from .tracking_io import TARGET_FPS, Tracking, TrackingError, trackers_from_motion
+from .device import TrackingError
+from .tracking_io import TARGET_FPS, Tracking, trackers_from_motion
 
 
 @dataclass
@@ -65,11 +66,21 @@ class Reconstruction:
         return (self.positions - self.truth.positions).norm(dim=-1) * 100.0
 
 
-def load_trained(run: str | Path | None = None, ckpt: str | Path | None = None):
-    """The trained MotionModule of a run folder (best.ckpt, else last.ckpt) or a checkpoint, in eval mode."""
+def load_trained(run: str | Path | None = None, ckpt: str | Path | None = None, steps: int | None = None):
+    """The trained MotionModule of a run folder (best.ckpt, else last.ckpt) or a checkpoint, in eval mode.
+
+    ``steps``: sample with R = steps instead of the run's ``sampler.steps`` (fewer is faster;
+    AGRoL keeps its own 5). Everything here reads the sampler from ``module.cfg``.
+    """
+    from dataclasses import replace
+
     from ..training.run import find_checkpoint, load_module
 
     module = load_module(Path(ckpt) if ckpt else find_checkpoint(run))
+    if steps is not None:
+        if steps < 1:
+            raise ValueError(f"--steps must be at least 1, got {steps}")
+        module.cfg.sampler = replace(module.cfg.sampler, steps=steps)
     return module.eval()
 
 
@@ -106,9 +117,7 @@ def reconstruct(module, tracking: Tracking, method: str | None = None, online: b
     offsets = module.offsets.detach().double().cpu()
     with torch.no_grad():
         if online:
-            from .online import NoiseMode, online_predictions, stream_sparse
-
-            from .online import sampler_predictor
+            from .online import NoiseMode, online_predictions, sampler_predictor, stream_sparse
 
             predictor = sampler_predictor(module, method, NoiseMode.fixed)
             rows = stream_sparse(tracking.positions, tracking.rotations)  # (T, 54): frame 0 with zero velocity

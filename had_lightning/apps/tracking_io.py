@@ -1,4 +1,4 @@
-"""Tracking input: the file schema, the two coordinate conventions, the checks, 60 fps.
+"""Tracking input: the file schema, the checks and repairs, 60 fps.
 
 A take is, per frame, a time stamp (seconds) and the position (metres) and orientation
 (unit quaternion ``x, y, z, w``) of the three trackers ``TRACKER_NAMES``: head, left
@@ -13,21 +13,8 @@ hand, right hand. Three file formats hold the same numbers:
 * ``.npz``: ``time`` (T,), ``positions`` (T, 3, 3), ``quaternions`` (T, 3, 4), trackers in
   the order head, left hand, right hand.
 
-What the numbers must mean (the model's input, protocol.md "Input"): the world positions
-of the head joint and the two wrist joints of the 22-joint body, and those joints' global
-orientations, a joint's frame being SMPL's body frame (in the rest T-pose: +Y up, +X the
-body's left, +Z forward). A device whose own axes differ is fixed by a per-tracker
-:class:`Calibration` (one from a T-pose frame: :func:`tpose_calibration`).
-
-Conventions (:class:`Convention`):
-
-* ``amass``: Z-up, right-handed, the model's own world: numbers are used as they are;
-* ``unity``: Y-up, left-handed (x right, y up, z forward), and a device's local axes as a
-  Unity camera's (x right, y up, z forward). With M = [[1,0,0],[0,0,1],[0,1,0]] (swap y, z):
-  position ``p = (x, z, y)``; the same rotation in the right-handed axes is
-  ``M R(q) M``, whose quaternion is ``(-qx, -qz, -qy, qw)``; then the body frame
-  ``R = M R(q) M C`` with ``C = [[-1,0,0],[0,0,1],[0,1,0]]`` (SMPL's left, up, forward are
-  the device's -x, y, z). :func:`to_unity` is the exact inverse.
+What the numbers must mean, and the two coordinate conventions a file may be in, are
+in :mod:`device` (``Convention``, ``Calibration``).
 
 :func:`prepare_tracking` checks a take and brings it to 60 fps. Faults that cannot be
 repaired raise :class:`TrackingError` (``str()`` is one line); repairs that are obvious
@@ -41,22 +28,14 @@ import csv
 import json
 import math
 from dataclasses import dataclass, field
-from enum import Enum
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from ..geometry import (
-    NUM_JOINTS,
-    TRACKER_NAMES,
-    TRACKERS,
-    forward_kinematics,
-    matrix_to_quaternion,
-    quaternion_to_matrix,
-    slerp_matrix,
-)
 from ..data.features import sparse_signal
+from ..geometry import NUM_JOINTS, TRACKER_NAMES, TRACKERS, forward_kinematics, matrix_to_quaternion, slerp_matrix
+from .device import NUM_TRACKERS, Calibration, Convention, TrackingError, to_model_world, tpose_calibration
 
 TARGET_FPS = 60.0
 #: Below this a take is too coarse to invent 60 fps motion from (as data.resample).
@@ -68,31 +47,9 @@ RATE_TOLERANCE = 0.05
 QUATERNION_TOLERANCE = 1e-3
 #: A quaternion shorter than this carries no orientation: the sample counts as lost.
 MIN_QUATERNION_NORM = 1e-6
-#: T-pose calibration needs the hands at least this far apart (metres, horizontally).
-MIN_TPOSE_SPAN = 0.5
 
 POSITION_FIELDS = ("px", "py", "pz")
 QUATERNION_FIELDS = ("qx", "qy", "qz", "qw")
-NUM_TRACKERS = len(TRACKER_NAMES)
-
-#: Unity's axes (x right, y up, z forward) -> the model's right-handed Z-up ones.
-UNITY_TO_MODEL = torch.tensor([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]], dtype=torch.float64)
-#: SMPL's body axes (left, up, forward) in a Unity device's axes after UNITY_TO_MODEL.
-UNITY_DEVICE_TO_BODY = torch.tensor([[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]], dtype=torch.float64)
-
-
-class Convention(str, Enum):
-    amass = "amass"  # Z-up, right-handed: the model's world (AMASS, protocol.md)
-    unity = "unity"  # Y-up, left-handed, device axes x right / y up / z forward (Unity, OpenXR in Unity)
-
-
-class TrackingError(ValueError):
-    """A tracking file that cannot be used. ``str()`` is one line naming the file and fault."""
-
-    def __init__(self, source: str, fault: str) -> None:
-        super().__init__(f"{source}: {fault}" if source else fault)
-        self.source = source
-        self.fault = fault
 
 
 def csv_columns() -> list[str]:
@@ -283,116 +240,6 @@ def write_tracking(path: str | Path, time: np.ndarray, positions: np.ndarray, qu
         path.write_text(json.dumps({"frames": frames}))
     else:
         raise TrackingError(str(path), f"unsupported tracking format {suffix!r} (use .csv, .json or .npz)")
-
-
-# --- Conventions ----------------------------------------------------------------------
-
-
-def from_unity(positions: torch.Tensor, quaternions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Unity (..., 3) positions and (..., 4) quaternions -> model positions and (..., 3, 3) rotations."""
-    m = UNITY_TO_MODEL.to(positions)
-    pos = positions @ m.T  # (x, z, y)
-    qx, qy, qz, qw = quaternions.unbind(-1)
-    world = torch.stack([-qx, -qz, -qy, qw], dim=-1)  # the quaternion of M R(q) M
-    return pos, quaternion_to_matrix(world) @ UNITY_DEVICE_TO_BODY.to(positions)
-
-
-def to_unity(positions: torch.Tensor, rotations: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """The inverse of :func:`from_unity`: model (..., 3), (..., 3, 3) -> Unity (..., 3), (..., 4)."""
-    m = UNITY_TO_MODEL.to(positions)
-    world = matrix_to_quaternion(rotations @ UNITY_DEVICE_TO_BODY.to(rotations).T)
-    qx, qy, qz, qw = world.unbind(-1)
-    return positions @ m.T, torch.stack([-qx, -qz, -qy, qw], dim=-1)
-
-
-def to_model_world(positions: torch.Tensor, quaternions: torch.Tensor, convention: Convention
-                   ) -> tuple[torch.Tensor, torch.Tensor]:
-    """(..., 3) positions, (..., 4) unit quaternions in ``convention`` -> model (..., 3), (..., 3, 3)."""
-    if Convention(convention) is Convention.unity:
-        return from_unity(positions, quaternions)
-    return positions, quaternion_to_matrix(quaternions)
-
-
-# --- Calibration ----------------------------------------------------------------------
-
-
-@dataclass
-class Calibration:
-    """Per-tracker fixes from a device's pose to the joint's: R_joint = R_device · rotations[k],
-    p_joint = p_device + R_joint · offsets[k]. rotations (3, 3, 3); offsets (3, 3) metres, in
-    the joint's own frame (a headset sits ~10 cm in front of the head joint)."""
-
-    rotations: torch.Tensor
-    offsets: torch.Tensor
-
-    @classmethod
-    def identity(cls) -> Calibration:
-        return cls(torch.eye(3, dtype=torch.float64).repeat(NUM_TRACKERS, 1, 1), torch.zeros(NUM_TRACKERS, 3, dtype=torch.float64))
-
-    def apply(self, positions: torch.Tensor, rotations: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(..., 3, 3) positions, (..., 3, 3, 3) rotations -> the calibrated pair."""
-        rot = rotations @ self.rotations.to(rotations)
-        pos = positions + (rot @ self.offsets.to(positions)[..., None])[..., 0]
-        return pos, rot
-
-    def to_json(self) -> dict:
-        quats = matrix_to_quaternion(self.rotations)
-        return {name: {"rotation": quats[k].tolist(), "offset": self.offsets[k].tolist()}
-                for k, name in enumerate(TRACKER_NAMES)}
-
-    @classmethod
-    def from_json(cls, doc: dict, source: str = "") -> Calibration:
-        """``{tracker: {"rotation": [x, y, z, w], "offset": [x, y, z]}}``; a missing entry is identity."""
-        base = cls.identity()
-        if not isinstance(doc, dict) or set(doc) - set(TRACKER_NAMES):
-            raise TrackingError(source, f"a calibration is {{tracker: {{rotation, offset}}}} for {list(TRACKER_NAMES)}")
-        for k, name in enumerate(TRACKER_NAMES):
-            entry = doc.get(name, {})
-            try:
-                if "rotation" in entry:
-                    base.rotations[k] = quaternion_to_matrix(torch.tensor(entry["rotation"], dtype=torch.float64))
-                if "offset" in entry:
-                    base.offsets[k] = torch.tensor(entry["offset"], dtype=torch.float64)
-            except (TypeError, ValueError, RuntimeError):
-                raise TrackingError(source, f"{name}: rotation must be 4 numbers, offset 3") from None
-        return base
-
-
-def load_calibration(path: str | Path) -> Calibration:
-    try:
-        doc = json.loads(Path(path).read_text())
-    except (OSError, json.JSONDecodeError) as err:
-        raise TrackingError(str(path), f"cannot read the calibration ({err})") from None
-    return Calibration.from_json(doc, str(path))
-
-
-def standing_rotation(left: torch.Tensor) -> torch.Tensor:
-    """(..., 3) the body's left in the world -> (..., 3, 3) the rotation of an upright body
-    (SMPL frame: columns left, up, forward; up = world +Z; left made horizontal)."""
-    up = torch.zeros_like(left)
-    up[..., 2] = 1.0
-    flat = left.clone()
-    flat[..., 2] = 0.0
-    flat = flat / torch.linalg.norm(flat, dim=-1, keepdim=True)
-    forward = torch.linalg.cross(flat, up, dim=-1)  # X x Y = Z in SMPL's frame
-    return torch.stack([flat, up, forward], dim=-1)
-
-
-def tpose_calibration(positions: torch.Tensor, rotations: torch.Tensor) -> Calibration:
-    """Rotations that make one T-pose frame's trackers read the T-pose's joint orientations.
-
-    positions (3, 3), rotations (3, 3, 3) of the frame, model world. In SMPL's rest T-pose
-    every joint has the root's orientation: upright, its left along the line from the right
-    hand to the left hand. So the target is that one rotation G and the fix is R_k^T G.
-    """
-    left = positions[1] - positions[2]  # right hand -> left hand
-    span = float(torch.linalg.norm(left[:2]))
-    if span < MIN_TPOSE_SPAN:
-        raise TrackingError("", f"the hands are {span:.2f} m apart in the calibration frame; a T-pose "
-                            f"has them at least {MIN_TPOSE_SPAN} m apart (arms out to the sides)")
-    target = standing_rotation(left)
-    base = Calibration.identity()
-    return Calibration(rotations=rotations.transpose(-1, -2) @ target, offsets=base.offsets)
 
 
 # --- Checking and 60 fps --------------------------------------------------------------

@@ -52,7 +52,11 @@ class AvatarPoser(nn.Module):
         w = self.config.window
         padded = torch.cat([cond[:, :1].expand(b, w - 1, c), cond], dim=1)  # (B, N+w-1, C)
         windows = padded.unfold(1, w, 1).transpose(-1, -2)  # (B, N, w, C), frame i = rows i..i+w-1
-        tokens = self.encoder(self.embed(windows.reshape(b * n, w, c)))  # (B*N, w, D)
-        last = tokens[:, -1]  # (B*N, D): the window's own (newest) frame
-        out = torch.cat([self.global_head(last), self.local_head(last)], dim=-1)  # (B*N, 132)
-        return out.reshape(b, n, -1)  # (B, N, 132), root first as in joint order
+        return self.newest_pose(windows.reshape(b * n, w, c)).reshape(b, n, -1)  # (B, N, 132)
+
+    def newest_pose(self, windows: Tensor) -> Tensor:
+        """windows (B, w, C), oldest frame first -> (B, 132): the pose of each window's newest
+        frame, root first as in joint order. Online use calls this with the last w frames."""
+        tokens = self.encoder(self.embed(windows))  # (B, w, D)
+        last = tokens[:, -1]  # (B, D): the window's own (newest) frame
+        return torch.cat([self.global_head(last), self.local_head(last)], dim=-1)  # (B, 132)

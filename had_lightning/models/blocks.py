@@ -89,6 +89,16 @@ class BasicBlock(nn.Module):
         oneDNN runs a kernel-1 convolution of this shape far below matmul speed
         (``python -m had_lightning bench``, "Speed" in the README).
         """
-        weight = self.mix_time.weight[..., 0]  # (N, N)
-        bias = self.mix_time.bias[:, None]  # (N, 1), broadcast over D
-        return torch.baddbmm(bias, weight.expand(h.shape[0], -1, -1), h)  # (B, N, D)
+        return time_matmul(self.mix_time.weight[..., 0], self.mix_time.bias, h)
+
+
+def time_matmul(weight: Tensor, bias: Tensor, h: Tensor) -> Tensor:
+    """weight (N, M) @ h (B, M, D) + bias (N,) over the frames: -> (B, N, D), one baddbmm.
+
+    Under autocast the (N, M) weight is cast once, before it is expanded over the batch:
+    autocast itself would cast the expanded view, i.e. write B copies of it.
+    """
+    if torch.is_autocast_enabled(h.device.type):
+        dtype = torch.get_autocast_dtype(h.device.type)
+        weight, bias, h = weight.to(dtype), bias.to(dtype), h.to(dtype)
+    return torch.baddbmm(bias[:, None], weight.expand(h.shape[0], -1, -1), h)  # (B, N, D)

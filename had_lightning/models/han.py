@@ -23,12 +23,13 @@ from ..geometry.skeleton import (
     LEGS,
     LOWER_BODY,
     MOTION_DIM,
+    ROT6D_DIM,
     SPARSE_DIM,
     TORSO,
     UPPER_BODY,
     joint_feature_index,
 )
-from .blocks import BasicBlock, TimestepEmbedder
+from .blocks import BasicBlock, TimestepEmbedder, time_matmul
 
 
 class HeadKind(str, Enum):
@@ -43,10 +44,19 @@ def upper_body_feature_mask(motion_dim: int = MOTION_DIM) -> Tensor:
     return mask
 
 
-def _inverse_index(parts: list[list[int]]) -> Tensor:
-    """Permutation that puts cat(parts) back in joint order: cat(...)[..., inverse] is (…, 132)."""
-    order = torch.tensor([i for part in parts for i in part])
+def _inverse_joint_order(parts: list[tuple[int, ...]]) -> Tensor:
+    """(22,) permutation of joints that puts cat(parts) back in joint order (see _select_joints)."""
+    order = torch.tensor([j for part in parts for j in part])
     return torch.argsort(order)
+
+
+def _select_joints(x: Tensor, joints: Tensor) -> Tensor:
+    """x: (..., J*6) -> (..., len(joints)*6), the 6D features of ``joints`` in that order.
+
+    One index_select over the joint axis moves whole 6D blocks: ~3x faster on CPU than
+    indexing the 132 features one by one, for the same result.
+    """
+    return torch.index_select(x.unflatten(-1, (-1, ROT6D_DIM)), -2, joints).flatten(-2)
 
 
 @dataclass
@@ -162,12 +172,24 @@ class TemporalFeaturePyramid(nn.Module):
         )
 
     def forward(self, f: Tensor, emb: Tensor) -> Tensor:
-        outs = []
+        total = None
         for s, block, up in zip(self.scales, self.blocks, self.upsample):
             low = F.avg_pool1d(f.transpose(1, 2), s, s, ceil_mode=True)  # (B, D, ceil(N/s))
             low = block(low.transpose(1, 2), emb)  # (B, ceil(N/s), D)
-            outs.append(up(low.transpose(1, 2)).transpose(1, 2))  # (B, N, D)
-        return torch.stack(outs).mean(dim=0)  # Eq. (5)
+            high = _time_mlp(up, low)  # (B, N, D)
+            total = high if total is None else total + high
+        return total / len(self.scales)  # Eq. (5)
+
+
+def _time_mlp(mlp: nn.Sequential, x: Tensor) -> Tensor:
+    """``mlp`` (Linear, act, Linear) over the time axis: (B, M, D) -> (B, N, D).
+
+    The same map as ``mlp(x.transpose(1, 2)).transpose(1, 2)``, computed as W @ x so that
+    no (B, D, M) copy is made (the Linear would copy the transposed input).
+    """
+    first, act, second = mlp
+    h = act(time_matmul(first.weight, first.bias, x))  # (B, N, D)
+    return time_matmul(second.weight, second.bias, h)  # (B, N, D)
 
 
 class PredictionHead(nn.Module):
@@ -184,13 +206,13 @@ class PredictionHead(nn.Module):
             upper, lower = joint_feature_index(UPPER_BODY), joint_feature_index(LOWER_BODY)
             self.upper = nn.Linear(d, len(upper))
             self.lower = nn.Linear(d, len(lower))
-            self.register_buffer("inverse", _inverse_index([upper, lower]), persistent=False)
+            self.register_buffer("inverse", _inverse_joint_order([UPPER_BODY, LOWER_BODY]), persistent=False)
 
     def forward(self, f_i: Tensor, f_t: Tensor) -> Tensor:
         if self.kind is HeadKind.sp:
             return self.smooth(f_t)  # (B, N, K)
         parts = torch.cat([self.upper(f_i), self.lower(f_t)], dim=-1)  # (B, N, 78 + 54)
-        return parts[..., self.inverse]  # (B, N, K) in joint order
+        return _select_joints(parts, self.inverse)  # (B, N, K) in joint order
 
 
 class PartEncoder(nn.Module):
@@ -215,11 +237,11 @@ class HierarchicalMotionRefinement(nn.Module):
         super().__init__()
         h = cfg.hmr_dim
         self.residual = cfg.hmr_residual
-        parts = [joint_feature_index(p) for p in (TORSO, ARMS, LEGS)]
-        for name, idx in zip(("torso_index", "arms_index", "legs_index"), parts):
-            self.register_buffer(name, torch.tensor(idx), persistent=False)
-        self.register_buffer("inverse", _inverse_index(parts), persistent=False)
-        kt, ka, kl = (len(p) for p in parts)
+        parts = (TORSO, ARMS, LEGS)
+        for name, joints in zip(("torso_joints", "arms_joints", "legs_joints"), parts):
+            self.register_buffer(name, torch.tensor(joints), persistent=False)
+        self.register_buffer("inverse", _inverse_joint_order(list(parts)), persistent=False)
+        kt, ka, kl = (len(joint_feature_index(p)) for p in parts)
         self.torso_encoder = PartEncoder(kt, cfg)  # Eq. (6)
         self.arms_encoder = PartEncoder(ka, cfg)  # Eq. (7)
         self.legs_encoder = PartEncoder(kl, cfg)  # Eq. (8)
@@ -228,13 +250,13 @@ class HierarchicalMotionRefinement(nn.Module):
         self.legs_fc = nn.Linear(3 * h, kl)  # Eq. (11)
 
     def forward(self, coarse: Tensor, emb: Tensor) -> Tensor:
-        f_torso = self.torso_encoder(coarse[..., self.torso_index], emb)  # (B, N, h)
-        f_arms = self.arms_encoder(coarse[..., self.arms_index], emb)  # (B, N, h)
-        f_legs = self.legs_encoder(coarse[..., self.legs_index], emb)  # (B, N, h)
+        f_torso = self.torso_encoder(_select_joints(coarse, self.torso_joints), emb)  # (B, N, h)
+        f_arms = self.arms_encoder(_select_joints(coarse, self.arms_joints), emb)  # (B, N, h)
+        f_legs = self.legs_encoder(_select_joints(coarse, self.legs_joints), emb)  # (B, N, h)
         x_torso = self.torso_fc(f_torso)  # Eq. (9): (B, N, Kt)
         x_arms = self.arms_fc(torch.cat([f_torso, f_arms], dim=-1))  # Eq. (10): (B, N, Ka)
         x_legs = self.legs_fc(torch.cat([f_torso, f_arms, f_legs], dim=-1))  # Eq. (11): (B, N, Kl)
-        refined = torch.cat([x_torso, x_arms, x_legs], dim=-1)[..., self.inverse]  # (B, N, K)
+        refined = _select_joints(torch.cat([x_torso, x_arms, x_legs], dim=-1), self.inverse)  # (B, N, K)
         return coarse + refined if self.residual else refined
 
 

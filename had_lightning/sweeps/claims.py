@@ -1,16 +1,16 @@
 """The directions the paper claims in Sec. 4.5, checked on our numbers.
 
 Each claim is "row A is lower than row B on metric m" (every metric is lower-is-better).
-``holds`` compares our means; ``clear`` says whether the gap is bigger than the two rows'
-stds added (None when a row has fewer than 2 seeds): a claim that holds but is not clear
-is within the seed noise.
+``holds`` compares our means; ``clear`` says whether the gap, either way, is bigger than
+the two rows' stds added (None when a row has fewer than 2 seeds): a verdict that is not
+clear is "within noise".
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..metrics.functional import METRIC_INFO
+from . import paper
 from .tables import PaperTable
 
 
@@ -24,19 +24,21 @@ class Claim:
     clear: bool | None = None
     ours: tuple[float, float] | None = None
     paper: tuple[float, float] | None = None
+    labels: tuple[str, str] = ("", "")  # the two rows as the table names them
 
     def verdict(self) -> str:
         if self.holds is None:
             return "not measured"
-        if not self.holds:
-            return "does not hold"
-        return {True: "holds", False: "holds within noise", None: "holds (1 seed)"}[self.clear]
+        word = "holds" if self.holds else "does not hold"
+        return word + {True: "", False: " (within noise)", None: " (1 seed)"}[self.clear]
 
     def line(self) -> str:
-        name = METRIC_INFO[self.metric].name
-        ours = f"ours {self.ours[0]:.2f} vs {self.ours[1]:.2f}" if self.ours else "ours –"
-        theirs = f"paper {self.paper[0]:.2f} vs {self.paper[1]:.2f}" if self.paper else ""
-        return f"{self.text} ({name}; {ours}; {theirs}): **{self.verdict()}**"
+        """``claim, metric: A x vs B y (paper x' vs y'): verdict`` with A the row expected lower."""
+        name = paper.METRICS[self.metric][0]
+        a, b = self.labels
+        ours = f"{a} {self.ours[0]:.2f} vs {b} {self.ours[1]:.2f}" if self.ours else f"{a} vs {b}: –"
+        theirs = f" (paper {self.paper[0]:.2f} vs {self.paper[1]:.2f})" if self.paper else ""
+        return f"{self.text}, {name}: {ours}{theirs}: **{self.verdict()}**"
 
 
 def check(table: PaperTable, claims: list[Claim]) -> list[Claim]:
@@ -44,6 +46,8 @@ def check(table: PaperTable, claims: list[Claim]) -> list[Claim]:
         a, b = table.row(c.lower), table.row(c.higher)
         if a is None or b is None:
             continue
+        c.labels = tuple(r.label + (f" ({', '.join(v for v in r.marks.values() if v and v != '✓')})"
+                                    if any(v and v != "✓" for v in r.marks.values()) else "") for r in (a, b))
         if a.paper.get(c.metric) is not None and b.paper.get(c.metric) is not None:
             c.paper = (a.paper[c.metric], b.paper[c.metric])
         sa, sb = a.ours.get(c.metric), b.ours.get(c.metric)
@@ -52,7 +56,7 @@ def check(table: PaperTable, claims: list[Claim]) -> list[Claim]:
         c.ours = (sa.mean, sb.mean)
         c.holds = sa.mean < sb.mean
         if sa.std is not None and sb.std is not None:
-            c.clear = (sb.mean - sa.mean) > (sa.std + sb.std) if c.holds else None
+            c.clear = abs(sb.mean - sa.mean) > (sa.std + sb.std)
     return claims
 
 
@@ -83,9 +87,15 @@ def table3_claims(table: PaperTable) -> list[Claim]:
 
 def table4_claims(table: PaperTable) -> list[Claim]:
     best = "0.25/8"
-    claims = [Claim(f"25 % PMR beats {share} at R = 8", best, f"{share}/8", "mpjpe") for share in ("0.5", "0.75")]
+    claims = [Claim(f"25% PMR beats {share:.0%} at R = 8", best, f"{share:g}/8", m)
+              for share in (0.5, 0.75) for m in ("mpjpe", "jitter")]
     claims += [Claim(f"R = 8 beats R = {r}", best, f"0.25/{r}", m) for r in (2, 5, 10, 100, 1000)
                for m in ("mpjpe", "jitter")]
+    for row in table.rows:  # a subset's R = 1000 against R = 8 on the same takes
+        parts = row.key.split("/")
+        if len(parts) == 3 and parts[1] != "8" and table.row(f"{parts[0]}/8/{parts[2]}") is not None:
+            claims += [Claim(f"R = 8 beats R = {parts[1]} ({parts[2]})", f"{parts[0]}/8/{parts[2]}", row.key, m)
+                       for m in ("mpjpe", "jitter")]
     return check(table, claims)
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 
 def _sweep(args: argparse.Namespace) -> int:
@@ -14,18 +15,18 @@ def _sweep(args: argparse.Namespace) -> int:
     except SpecError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    from ..config import ConfigError
-    from .launch import launch, open_storage, open_study, progress, quiet_optuna, work
+    from .launch import DEFAULT_HEARTBEAT, launch, open_storage, open_study, quiet_optuna, work
 
     quiet_optuna()
+    heartbeat = args.heartbeat or DEFAULT_HEARTBEAT
     try:
-        if args.worker:  # one of --workers K's processes: the study exists already
-            study = open_study(spec, open_storage(args.storage, args.heartbeat), args.study_name, create=False)
-            work(spec, study, args.root, args.overrides, args.n_trials)
+        if args.worker:  # one of --workers K's processes: launch() made the study and passes every option
+            study = open_study(spec, open_storage(args.storage, heartbeat), args.study_name, create=False)
+            work(spec, study, Path(args.root), args.overrides, args.n_trials)
             return 0
         study, state = launch(spec, args.storage, args.workers, args.n_trials, args.overrides, args.study_name,
-                              args.heartbeat, args.root, fail_running_first=args.fail_running)
-    except (ConfigError, FileNotFoundError, ValueError) as err:
+                              heartbeat, args.root, fail_running_first=args.fail_running)
+    except (FileNotFoundError, ValueError) as err:  # ConfigError and SpecError are ValueErrors
         print(f"error: {err}", file=sys.stderr)
         return 2
     print(summary(study))
@@ -70,6 +71,19 @@ def _table(args: argparse.Namespace) -> int:
     return 0
 
 
+def _overrides_anywhere(parser: argparse.ArgumentParser) -> None:
+    """Let key=value overrides also follow the options (``sweep FILE --storage URL a=b``):
+    argparse alone takes positionals in one run, so items after an option would be unknown."""
+
+    def parse_known_args(args=None, namespace=None):
+        namespace, rest = argparse.ArgumentParser.parse_known_args(parser, args, namespace)
+        extra = [a for a in rest if "=" in a and not a.startswith("-")]
+        namespace.overrides = list(namespace.overrides or []) + extra
+        return namespace, [a for a in rest if a not in extra]
+
+    parser.parse_known_args = parse_known_args
+
+
 def register(commands) -> None:
     sweep = commands.add_parser("sweep", help="run an Optuna sweep (sweeps/NAME.yaml) over fit/test")
     sweep.add_argument("file", help="sweep file, or the NAME of sweeps/NAME.yaml")
@@ -79,13 +93,14 @@ def register(commands) -> None:
     sweep.add_argument("--workers", type=int, default=1, help="processes on this machine working on the study")
     sweep.add_argument("--study-name", help="default: the sweep's name")
     sweep.add_argument("--root", help="folder of the trials' run folders (default: runs/sweeps/STUDY)")
-    sweep.add_argument("--heartbeat", type=int, default=30,
-                       help="seconds between a trial's heartbeats; stale after two (RDB storages)")
+    sweep.add_argument("--heartbeat", type=int, help="seconds between a trial's heartbeats; stale after two "
+                                                     "(RDB storages; default 30)")
     sweep.add_argument("--fail-running", action="store_true",
                        help="first fail and retry every RUNNING trial (journal storage, all workers dead)")
     sweep.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     sweep.add_argument("overrides", nargs="*", help="extra key=value overrides for every trial")
     sweep.set_defaults(func=_sweep)
+    _overrides_anywhere(sweep)
 
     table = commands.add_parser("table", help="a paper table (table1..table5) from a study or run folders")
     table.add_argument("name", choices=["table1", "table2", "table3", "table4", "table5"])

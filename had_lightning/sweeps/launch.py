@@ -2,7 +2,8 @@
 
 Storage URLs:
 
-- none: ``sqlite:///runs/sweeps/NAME.db`` (one file per sweep, beside its run folders);
+- none: ``sqlite:///runs/sweeps/STUDY.db`` (one file per study, beside its run folders
+  ``runs/sweeps/STUDY/``; STUDY is the sweep's name unless ``--study-name`` says otherwise);
 - ``sqlite:///PATH`` or a ``PATH.db``; ``postgresql://user@host:port/db`` for workers on
   several machines (any SQLAlchemy URL works): RDB storages, with Optuna's heartbeat;
 - ``journal:PATH`` (or a ``PATH.log``): Optuna's journal file, for file systems where
@@ -31,8 +32,8 @@ import optuna
 from optuna.storages import RDBStorage, RetryHeartbeatStaleTrialCallback
 from optuna.trial import TrialState
 
-from .objective import Objective
-from .spec import REPO_ROOT, Direction, PrunerKind, SamplerKind, SweepSpec
+from .objective import Objective, checkpoint_stamp, resolve
+from .spec import REPO_ROOT, Direction, PrunerKind, SamplerKind, SweepKind, SweepSpec
 
 SWEEP_RUNS = REPO_ROOT / "runs" / "sweeps"
 #: Seconds between heartbeats of a running trial; a trial is stale after 2 of them.
@@ -41,8 +42,8 @@ DEFAULT_HEARTBEAT = 30
 MAX_RETRY = 3  # a trial whose worker keeps dying is not retried for ever
 
 
-def default_storage(spec: SweepSpec) -> str:
-    return f"sqlite:///{SWEEP_RUNS / (spec.name + '.db')}"
+def default_storage(study_name: str) -> str:
+    return f"sqlite:///{SWEEP_RUNS / (study_name + '.db')}"
 
 
 def open_storage(url: str, heartbeat: int = DEFAULT_HEARTBEAT) -> optuna.storages.BaseStorage:
@@ -85,6 +86,13 @@ def open_study(spec: SweepSpec, storage, study_name: str | None = None, extra: l
         if "sweep" not in study.user_attrs:
             study.set_user_attr("sweep", spec.to_dict())
             study.set_user_attr("extra_overrides", list(extra))
+        if spec.kind is SweepKind.evaluate:  # a study scores one trained checkpoint
+            stamp, previous = checkpoint_stamp(resolve(spec.checkpoint)), study.user_attrs.get("checkpoint")
+            if previous is None:
+                study.set_user_attr("checkpoint", stamp)
+            elif previous != stamp:
+                raise ValueError(f"{spec.checkpoint} changed since study {name} scored it: start a new study "
+                                 "(--study-name) or delete the old one")
         if study.direction.name.lower() != Direction(spec.direction).value:
             raise ValueError(f"study {name} exists with direction {study.direction.name.lower()}")
         return study
@@ -165,7 +173,7 @@ def launch(spec: SweepSpec, storage_url: str | None = None, workers: int = 1, n_
            extra: list[str] = (), study_name: str | None = None, heartbeat: int = DEFAULT_HEARTBEAT,
            root: str | Path | None = None, fail_running_first: bool = False) -> tuple[optuna.Study, Progress]:
     """Create (or load) the study and run it on ``workers`` processes; returns it and its progress."""
-    url = storage_url or default_storage(spec)
+    url = storage_url or default_storage(study_name or spec.name)
     storage = open_storage(url, heartbeat)
     study = open_study(spec, storage, study_name, extra)
     root = Path(root) if root else SWEEP_RUNS / (study_name or spec.name)
@@ -175,8 +183,13 @@ def launch(spec: SweepSpec, storage_url: str | None = None, workers: int = 1, n_
             print(f"failed and queued again: trials {failed}")
     if workers <= 1:
         return study, work(spec, study, root, extra, n_trials)
-    procs = [subprocess.Popen(worker_command(spec, url, study.study_name, extra, n_trials, heartbeat, root),
-                              cwd=REPO_ROOT, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    # K workers share this machine's cores: without a limit each would start one thread per
+    # core and they would spin against each other (torch/OpenMP), many times slower.
+    threads = str(max(1, (os.cpu_count() or 1) // workers))
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    env.setdefault("OMP_NUM_THREADS", threads)
+    # Same working folder as this process: relative paths in overrides mean the same there.
+    procs = [subprocess.Popen(worker_command(spec, url, study.study_name, extra, n_trials, heartbeat, root), env=env)
              for _ in range(workers)]
     for proc in procs:
         proc.wait()
@@ -190,12 +203,16 @@ def launch(spec: SweepSpec, storage_url: str | None = None, workers: int = 1, n_
 def worker_command(spec: SweepSpec, url: str, study_name: str, extra: list[str], n_trials: int | None,
                    heartbeat: int, root: Path) -> list[str]:
     cmd = [sys.executable, "-m", "had_lightning", "sweep", spec.source, "--storage", url, "--study-name",
-           study_name, "--heartbeat", str(heartbeat), "--root", str(root), "--worker"]
+           study_name, "--heartbeat", str(heartbeat), "--root", str(Path(root).resolve()), "--worker"]
     if n_trials is not None:
         cmd += ["--n-trials", str(n_trials)]
     return cmd + list(extra)
 
 
 def quiet_optuna() -> None:
+    import warnings
+
     optuna.logging.set_verbosity(optuna.logging.WARNING)
+    # Heartbeats and the retry callback are "experimental" in Optuna 5.1; we depend on them on purpose.
+    warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
     logging.getLogger("lightning.pytorch").setLevel(logging.WARNING)

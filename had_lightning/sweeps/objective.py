@@ -32,7 +32,6 @@ from typing import Any
 
 import optuna
 
-from ..metrics.functional import METRIC_KEYS
 from .spec import SEED_PARAM, Distribution, SamplerKind, SweepKind, SweepSpec, run_slug
 
 #: The sampler plans an evaluate trial can score, by ``sampler.phases`` value (PhasePlan).
@@ -79,6 +78,7 @@ class RunRecord:
     metrics: dict[str, dict[str, dict[str, float]]]  # split -> method -> metric -> value
     sampler: dict[str, Any]  # the effective sampler config (steps, pmr_share, phases)
     seconds: float
+    takes: list[str]  # evaluate: the subset of val/test takes scored ([]: the whole splits)
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -97,20 +97,26 @@ class Objective:
         params = suggest(trial, spec)
         seeds = [params.pop(SEED_PARAM)] if spec.sampler is SamplerKind.grid else list(spec.seeds)
         row = spec.row_label(params)
-        overrides = spec.overrides_for(params) + self.extra
+        overrides = spec.overrides_for(params, self.extra)
         trial.set_user_attr("row", row)
         trial.set_user_attr("worker", {"host": socket.gethostname(), "pid": os.getpid()})
         records = []
         for i, seed in enumerate(seeds):
             run_overrides = overrides + [f"{spec.seed_key}={seed}"]
-            folder = self.root / run_slug(row, seed, run_overrides)
+            folder = self.root / run_slug(row, seed, run_overrides + self.identity())
             # Pruning watches the first seed's validations only (later seeds would restart the curve).
             record = self.run(trial if i == 0 else None, row, seed, params, run_overrides, folder)
             records.append(record)
             trial.set_user_attr("records", [r.to_dict() for r in records])
-            print(f"[{spec.name} #{trial.number}] {row} seed {seed}: {spec.metric} = {record.value:.4g}"
+            print(f"[{trial.study.study_name} #{trial.number}] {row} seed {seed}: {spec.metric} = {record.value:.4g}"
                   f"  (redo: {' && '.join(record.commands)})", flush=True)
         return math.fsum(r.value for r in records) / len(records)
+
+    def identity(self) -> list[str]:
+        """What else makes a run folder's result: for an evaluation, the checkpoint's weights."""
+        if self.spec.kind is SweepKind.evaluate:
+            return [f"checkpoint={checkpoint_stamp(resolve(self.spec.checkpoint))}"]
+        return []
 
     def run(self, trial: optuna.Trial | None, row: str, seed: int, params: dict, overrides: list[str],
             folder: Path) -> RunRecord:
@@ -125,7 +131,8 @@ class Objective:
             method, value, metrics, sampler, commands = self._synthetic(overrides, folder)
         record = RunRecord(sweep=self.spec.name, table=self.spec.table, row=row, seed=seed, params=params,
                            overrides=overrides, folder=str(folder), commands=commands, method=method, value=value,
-                           metrics=metrics, sampler=sampler, seconds=round(time.time() - start, 2))
+                           metrics=metrics, sampler=sampler, seconds=round(time.time() - start, 2),
+                           takes=list(self.spec.takes) if kind is SweepKind.evaluate else [])
         (folder / RECORD_FILE).write_text(json.dumps(record.to_dict(), indent=1))
         return record
 
@@ -158,19 +165,26 @@ class Objective:
         from ..config import to_container
         from ..training.run import test, with_eval_overrides
 
+        from ..training.run import _usable_cache
+        from .subset import subset_cache
+
         spec = self.spec
         ckpt = resolve(spec.checkpoint)
-        cfg = with_eval_overrides(checkpoint_config(ckpt), overrides)
+        trained = checkpoint_config(ckpt)
+        cfg = with_eval_overrides(trained, overrides)
         method = cfg.sampler.phases.value
         if method not in PLAN_METHODS:
             raise ValueError(f"an evaluate sweep scores HAD's sampler plans {PLAN_METHODS}, not {method!r}")
+        cache = resolve(spec.cache_dir) if spec.cache_dir else None
+        if spec.takes:
+            cache = subset_cache(cache or _usable_cache(None, trained), self.root / "subset_cache", spec.takes)
         metrics, commands = {}, []
         for split in spec.splits:
             out = folder / split
             args = ["test", "--ckpt", str(ckpt), "--split", split, "--out", str(out), "--method", method]
-            if spec.cache_dir:
-                args += ["--cache", str(resolve(spec.cache_dir))]
-            tested = test(ckpt, cache_dir=str(resolve(spec.cache_dir)) if spec.cache_dir else None, split=split,
+            if cache is not None:
+                args += ["--cache", str(cache)]
+            tested = test(ckpt, cache_dir=str(cache) if cache is not None else None, split=split,
                           out_dir=out, methods=[method], overrides=overrides)
             metrics[split] = _keep(tested, method)
             commands.append(cli_command(*args, *overrides))
@@ -179,13 +193,20 @@ class Objective:
 
     # ---- synthetic: no model ---------------------------------------------------------
     def _synthetic(self, overrides: list[str], folder: Path):
+        from .paper import METRICS
+
         deadline = time.time() + self.spec.seconds
         while time.time() < deadline:  # short sleeps: a kill lands mid-trial, heartbeats keep going
             time.sleep(0.05)
         base = zlib.crc32(json.dumps(overrides).encode()) / 2**32
-        values = {key: round(1.0 + base + i / 10, 6) for i, key in enumerate(METRIC_KEYS)}
-        metrics = {split: {"synthetic": values, "GT": {"gt_jitter": values["gt_jitter"]}} for split in self.spec.splits}
-        return "synthetic", values[self.spec.metric], metrics, {}, [f"(synthetic) {' '.join(overrides)}"]
+        values = {key: round(1.0 + base + i / 10, 6) for i, key in enumerate(METRICS)}
+        # Named like the run it stands in for, so the tables can be built from it too.
+        named = [o.split("=", 1)[1] for o in overrides if o.startswith(("sampler.phases=", "method="))]
+        method = named[-1] if named else "synthetic"
+        sampler = {k: v for k, v in (o.removeprefix("sampler.").split("=", 1) for o in overrides
+                                     if o.startswith("sampler."))}
+        metrics = {split: {method: values, "GT": {"jitter": values["jitter"]}} for split in self.spec.splits}
+        return method, values[self.spec.metric], metrics, sampler, [f"(synthetic) {' '.join(overrides)}"]
 
 
 def _keep(tested: dict[str, dict[str, float]], method: str) -> dict[str, dict[str, float]]:
@@ -209,6 +230,23 @@ def resolve(path: str | Path) -> Path:
 
     path = Path(path)
     return path if path.is_absolute() or path.exists() else REPO_ROOT / path
+
+
+def checkpoint_stamp(ckpt: Path) -> str:
+    """A short hash of a checkpoint's weights: which trained network a study scored (the
+    same weights saved with or without optimiser state give the same stamp)."""
+    import hashlib
+
+    import torch
+
+    if not ckpt.exists():
+        raise FileNotFoundError(f"no checkpoint at {ckpt}")
+    state = torch.load(ckpt, map_location="cpu", weights_only=True)["state_dict"]
+    digest = hashlib.sha1()
+    for key in sorted(state):
+        digest.update(key.encode())
+        digest.update(state[key].detach().contiguous().view(-1).view(torch.uint8).numpy().tobytes())
+    return digest.hexdigest()[:12]
 
 
 def checkpoint_config(ckpt: Path):

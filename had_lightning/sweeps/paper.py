@@ -6,6 +6,15 @@ says HAD's jitter in Table 3 is "4.62" where the table prints 4.61 (the table is
 
 from __future__ import annotations
 
+#: Each column the tables show, named and in the unit of Sec. 4.2 (= metrics.METRIC_INFO, a
+#: test checks; kept here so the tables and notebooks need not import torch).
+METRICS: dict[str, tuple[str, str]] = {
+    "mpjre": ("MPJRE", "deg"), "mpjpe": ("MPJPE", "cm"), "mpjve": ("MPJVE", "cm/s"), "hand_pe": ("Hand PE", "cm"),
+    "upper_pe": ("Upper PE", "cm"), "lower_pe": ("Lower PE", "cm"), "root_pe": ("Root PE", "cm"),
+    "jitter": ("Jitter", "10² m/s³"), "upper_jitter": ("Upper Jitter", "10² m/s³"),
+    "lower_jitter": ("Lower Jitter", "10² m/s³"),
+}
+
 TABLE1_COLUMNS = ("mpjre", "mpjpe", "mpjve", "hand_pe", "upper_pe", "lower_pe", "root_pe",
                   "jitter", "upper_jitter", "lower_jitter")
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from . import paper
 from .tables import PaperTable
 
 
@@ -13,25 +14,23 @@ def _axes(ncols: int, width: float = 4.5):
 
 
 def _label(table: PaperTable, metric: str) -> str:
-    from ..metrics.functional import METRIC_INFO
-
-    info = METRIC_INFO[metric]
-    return f"{info.name} ({info.unit})"
+    name, unit = paper.METRICS[metric]
+    return f"{name} ({unit})"
 
 
 def jitter_vs_mpjpe(table: PaperTable):
     """Table 2: each ablation row as a point (MPJPE, jitter), ours and the paper's side by side."""
     fig, (ours_ax, paper_ax) = _axes(2)
     for ax, source in ((ours_ax, "ours"), (paper_ax, "paper")):
-        for row in table.rows:
+        for i, row in enumerate(table.rows):  # one colour per row in both panels
             if source == "ours":
                 x, y = row.ours.get("mpjpe"), row.ours.get("jitter")
                 if x is None or y is None:
                     continue
-                ax.errorbar(x.mean, y.mean, xerr=x.std or 0, yerr=y.std or 0, fmt="o", capsize=2)
+                ax.errorbar(x.mean, y.mean, xerr=x.std or 0, yerr=y.std or 0, fmt="o", capsize=2, color=f"C{i}")
                 ax.annotate(row.label, (x.mean, y.mean), fontsize=7, xytext=(3, 3), textcoords="offset points")
             else:
-                ax.plot(row.paper["mpjpe"], row.paper["jitter"], "s")
+                ax.plot(row.paper["mpjpe"], row.paper["jitter"], "s", color=f"C{i}")
                 ax.annotate(row.label, (row.paper["mpjpe"], row.paper["jitter"]), fontsize=7, xytext=(3, 3),
                             textcoords="offset points")
         ax.set(xlabel=_label(table, "mpjpe"), ylabel=_label(table, "jitter"), title=source)

@@ -5,11 +5,12 @@ A sweep file says what one trial runs and what the study searches over::
     name: table4_pmr_steps          # the study's name (and runs/sweeps/NAME.db, runs/sweeps/NAME/)
     kind: evaluate                  # train: fit + test per trial; evaluate: test a checkpoint
     table: table4                   # the paper table it fills (tables.py)
-    metric: mpjpe                   # a METRIC_KEYS key, of the trial's method, on the first split
+    metric: mpjpe                   # a metric key (paper.METRICS), of the trial's method, on the first split
     direction: minimize
     sampler: grid                   # grid (optuna GridSampler) or tpe
     checkpoint: runs/had/checkpoints/best.ckpt   # evaluate only
     splits: [val, test]             # evaluate: scored in turn; the objective is the first's
+    takes: [cmu/bvh/daz/martial/04] # evaluate, optional: only these val/test takes (a subset)
     seeds: [1234, 1235, 1236]       # eval.seed (evaluate) or train.seed (train)
     overrides: [sampler.kind=ancestral]          # fixed key=value overrides of every trial
     space:
@@ -35,7 +36,7 @@ from typing import Any
 
 import yaml
 
-from ..metrics.functional import METRIC_KEYS
+from .paper import METRICS  # the tables' columns (= metrics.METRIC_INFO's, without importing torch)
 
 REPO_ROOT = Path(__file__).resolve().parents[2]  # as data.datamodule's, without importing Lightning
 SWEEP_DIR = REPO_ROOT / "sweeps"
@@ -102,6 +103,9 @@ class SweepSpec:
     checkpoint: str = ""  # evaluate
     cache_dir: str = ""  # evaluate: default the checkpoint's own cache
     splits: list[str] = field(default_factory=lambda: ["val", "test"])  # evaluate
+    # evaluate: score only these val/test take ids (a subset; see subset.py), e.g. when a
+    # whole split is too slow. Its rows are marked as such in the tables.
+    takes: list[str] = field(default_factory=list)
     test_split: str = "test"  # train: the split the best checkpoint is tested on
     seconds: float = 0.0  # synthetic: how long a trial pretends to work
     description: str = ""
@@ -130,9 +134,10 @@ class SweepSpec:
             return self.grid_size()
         raise SpecError(f"{self.name}: a tpe sweep needs n_trials")
 
-    def overrides_for(self, params: dict[str, Any]) -> list[str]:
-        """The trial's overrides (seed excluded): fixed ones, then each axis in file order."""
-        out = list(self.overrides)
+    def overrides_for(self, params: dict[str, Any], extra: list[str] = ()) -> list[str]:
+        """The trial's overrides (seed excluded): the file's fixed ones, then ``extra`` (the
+        command line's), then each axis in file order, so what the study searches always wins."""
+        out = list(self.overrides) + list(extra)
         for key, axis in self.space.items():
             if key not in params:
                 continue
@@ -184,7 +189,7 @@ def run_slug(label: str, seed: int, overrides: list[str]) -> str:
 
 
 _KNOWN = {"name", "kind", "metric", "direction", "sampler", "table", "overrides", "seeds", "space", "n_trials",
-          "pruner", "checkpoint", "cache_dir", "splits", "test_split", "seconds", "description"}
+          "pruner", "checkpoint", "cache_dir", "splits", "takes", "test_split", "seconds", "description"}
 
 
 def _enum(cls, value, where: str):
@@ -204,8 +209,8 @@ def parse_spec(data: dict, source: str = "") -> SweepSpec:
         raise SpecError(f"{where}: needs 'name' and 'kind'")
     spec = SweepSpec(name=str(data["name"]), kind=_enum(SweepKind, data["kind"], f"{where}: kind"), source=source)
     spec.metric = str(data.get("metric", spec.metric))
-    if spec.metric not in METRIC_KEYS:
-        raise SpecError(f"{where}: metric {spec.metric!r} is not one of {list(METRIC_KEYS)}")
+    if spec.metric not in METRICS:
+        raise SpecError(f"{where}: metric {spec.metric!r} is not one of {list(METRICS)}")
     spec.direction = _enum(Direction, data.get("direction", "minimize"), f"{where}: direction")
     spec.sampler = _enum(SamplerKind, data.get("sampler", "grid"), f"{where}: sampler")
     for key in ("table", "checkpoint", "cache_dir", "test_split", "description"):
@@ -214,6 +219,7 @@ def parse_spec(data: dict, source: str = "") -> SweepSpec:
     spec.overrides = [str(o) for o in data.get("overrides") or []]
     spec.seeds = [int(s) for s in data.get("seeds") or [0]]
     spec.splits = [str(s) for s in data.get("splits") or spec.splits]
+    spec.takes = [str(t) for t in data.get("takes") or []]
     spec.seconds = float(data.get("seconds", 0.0))
     spec.n_trials = int(data["n_trials"]) if data.get("n_trials") is not None else None
     pruner = data.get("pruner") or {}
@@ -275,4 +281,4 @@ def load_spec(path: str | Path) -> SweepSpec:
     data = yaml.safe_load(path.read_text()) or {}
     if not isinstance(data, dict):
         raise SpecError(f"{path}: a sweep file is a mapping")
-    return parse_spec(data, source=str(path))
+    return parse_spec(data, source=str(path.resolve()))

@@ -5,7 +5,7 @@ with the ``trial.json`` a trial writes), for Tables 2-5; run folders with ``metr
 (``python -m had_lightning test``) for Table 1. Ours is the mean ± std (sample std, n-1)
 over the seeds a row has; ``n`` says how many.
 
-Imports neither Lightning nor the models, so notebooks and ``table`` start fast.
+Imports neither torch nor Lightning, so notebooks and ``table`` start fast.
 """
 
 from __future__ import annotations
@@ -19,12 +19,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
 
-from ..metrics.functional import METRIC_INFO
 from . import paper
+from .spec import REPO_ROOT
 
-#: The sweep that fills each table (its default study and run folder are named after it).
-TABLE_SWEEPS = {"table2": "table2_components", "table3": "table3_phases", "table4": "table4_pmr_steps",
-                "table5": "table5_cross_dataset"}
+#: The sweeps that fill each table (their default studies and run folders are named after them).
+TABLE_SWEEPS = {"table2": ["table2_components"], "table3": ["table3_phases"],
+                "table4": ["table4_pmr_steps", "table4_r1000"], "table5": ["table5_cross_dataset"]}
 
 
 # ---- records ---------------------------------------------------------------------------
@@ -36,7 +36,15 @@ def load_records(source: str | Path, study_name: str | None = None) -> list[dict
     folder = Path(source)
     if not folder.is_dir():
         raise FileNotFoundError(f"no study or run folder at {source}")
-    return [json.loads(p.read_text()) for p in sorted(folder.rglob("trial.json"))]
+    # A row and seed run again under other overrides (a changed sweep file) has a folder of
+    # its own: the newest record of each counts, so no seed is counted twice.
+    latest: dict[tuple, tuple[float, dict]] = {}
+    for path in folder.rglob("trial.json"):
+        r = json.loads(path.read_text())
+        key = (r["sweep"], r["row"], r["seed"], r["method"], tuple(r.get("takes") or ()))
+        if key not in latest or path.stat().st_mtime > latest[key][0]:
+            latest[key] = (path.stat().st_mtime, r)
+    return [r for _, r in sorted(latest.values(), key=lambda v: (v[1]["row"], v[1]["seed"]))]
 
 
 def _study_records(url: str, study_name: str | None) -> list[dict]:
@@ -103,8 +111,8 @@ class PaperTable:
     def header(self) -> list[str]:
         cols = ["Method", *self.mark_columns]
         for m in self.metrics:
-            info = METRIC_INFO[m]
-            cols += [f"{info.name} ({info.unit}) ours", f"{info.name} paper"]
+            name, unit = paper.METRICS[m]
+            cols += [f"{name} ({unit}) ours", f"{name} paper"]
         return cols + ["seeds"]
 
     def cells(self, row: Row, digits: int = 2) -> list[str]:
@@ -131,7 +139,7 @@ class PaperTable:
             for m in self.metrics:
                 s = r.ours.get(m)
                 writer.writerow([self.name, r.key, r.label, *[r.marks.get(c, "") for c in self.mark_columns], m,
-                                 METRIC_INFO[m].unit, "" if s is None else f"{s.mean:.6g}",
+                                 paper.METRICS[m][1], "" if s is None else f"{s.mean:.6g}",
                                  "" if s is None or s.std is None else f"{s.std:.6g}", 0 if s is None else s.n,
                                  "" if r.paper.get(m) is None else r.paper[m]])
         return buf.getvalue()
@@ -179,9 +187,8 @@ def table1(run_dirs: Iterable[str | Path], split_note: str = "") -> PaperTable:
             by_method.setdefault(method, []).append(values)
     rows = []
     for key, theirs in paper.TABLE1.items():
+        # (the GT row: zero errors and the ground truth's own jitters, what every method's is read against)
         ours = {m: Stat.of(v.get(m) for v in by_method.get(key, [])) for m in paper.TABLE1_COLUMNS}
-        if key == "GT":  # the ground truth's own jitter is the reference every method's is read against
-            ours |= {m: Stat.of(v.get(m) for v in by_method.get("GT", [])) for m in ("jitter", "upper_jitter", "lower_jitter")}
         rows.append(Row(key, paper.DISPLAY.get(key, key), ours=ours, paper=dict(theirs)))
     notes = ["paper: AMASS protocol 1; ours: " + (split_note or "the bundled CMU data's test split")]
     return PaperTable("table1", "Table 1: comparison with the state of the art", paper.TABLE1_COLUMNS, (), rows, notes)
@@ -212,20 +219,32 @@ def table3(records: list[dict], split: str = "test") -> PaperTable:
 
 
 # ---- Table 4 ---------------------------------------------------------------------------
+def subset_of(record: dict) -> str:
+    """"" for a record of whole splits, else a name for its subset of takes."""
+    takes = record.get("takes") or []
+    return f"{len(takes)}-take subset" if takes else ""
+
+
 def table4(records: list[dict], split: str = "test") -> PaperTable:
-    groups = _group(_check(records, "table4"),
-                    lambda r: (round(float(r["sampler"]["pmr_share"]), 4), int(r["sampler"]["steps"])))
+    """Rows: the paper's (share, R) settings on whole splits, then any other setting, then
+    settings measured on a subset of takes (their own rows: not comparable with the others)."""
+    groups = _group(_check(records, "table4"), lambda r: (round(float(r["sampler"]["pmr_share"]), 4),
+                                                          int(r["sampler"]["steps"]), subset_of(r)))
+    theirs = {(s, r): v for s, r, v in paper.TABLE4}
+    settings = [(s, r, "") for s, r, _ in paper.TABLE4]
+    settings += sorted(set(groups) - set(settings), key=lambda k: (k[2], k[0], k[1]))
     rows = []
-    for share, steps, theirs in paper.TABLE4:
-        rows.append(Row(f"{share:g}/{steps}", "HAD", {"PMR": f"{share:.0%}", "R": str(steps)},
-                        _stats(groups.get((share, steps), []), split, paper.TABLE34_COLUMNS), dict(theirs)))
-    known = {(s, r) for s, r, _ in paper.TABLE4}
-    for share, steps in sorted(set(groups) - known):  # settings the paper did not try
-        rows.append(Row(f"{share:g}/{steps}", "HAD", {"PMR": f"{share:.0%}", "R": str(steps)},
-                        _stats(groups[(share, steps)], split, paper.TABLE34_COLUMNS)))
+    for share, steps, subset in settings:
+        key = f"{share:g}/{steps}" + (f"/{subset}" if subset else "")
+        rows.append(Row(key, "HAD" + (f" ({subset})" if subset else ""), {"PMR": f"{share:.0%}", "R": str(steps)},
+                        _stats(groups.get((share, steps, subset), []), split, paper.TABLE34_COLUMNS),
+                        dict(theirs.get((share, steps), {}))))
+    notes = [f"ours: {split} split; ± is over the sampler's noise seeds on one trained pair"]
+    for subset in sorted({k[2] for k in groups if k[2]}):
+        takes = next(r["takes"] for r in records if subset_of(r) == subset)
+        notes.append(f"{subset}: only {', '.join(takes)}; compare these rows with each other only")
     return PaperTable("table4", "Table 4: share of PMR steps and number of sampling steps R",
-                      paper.TABLE34_COLUMNS, ("PMR", "R"), rows,
-                      [f"ours: {split} split; ± is over the sampler's noise seeds on one trained pair"])
+                      paper.TABLE34_COLUMNS, ("PMR", "R"), rows, notes)
 
 
 # ---- Table 5 ---------------------------------------------------------------------------
@@ -260,8 +279,6 @@ def build(name: str, source: str | Path | Iterable[str | Path] | None = None, sp
           study_name: str | None = None) -> PaperTable:
     """``table1`` from run folders; ``table2``..``table5`` from a study or a folder of trials
     (default: ``runs/sweeps/<sweep>/``)."""
-    from .spec import REPO_ROOT
-
     if name == "table1":
         if source is None:
             source = [p.parent for p in sorted((REPO_ROOT / "runs").glob("*/metrics.json"))]
@@ -270,7 +287,8 @@ def build(name: str, source: str | Path | Iterable[str | Path] | None = None, sp
     if name not in BUILDERS:
         raise ValueError(f"no table {name!r} (tables: table1, {', '.join(BUILDERS)})")
     if source is None:
-        source = REPO_ROOT / "runs" / "sweeps" / TABLE_SWEEPS[name]
+        folders = [REPO_ROOT / "runs" / "sweeps" / sweep for sweep in TABLE_SWEEPS[name]]
+        source = [f for f in folders if f.is_dir()] or folders[:1]
     if not isinstance(source, (str, Path)):
         records = [r for s in source for r in load_records(s, study_name)]
     else:

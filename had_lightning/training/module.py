@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import zlib
 from dataclasses import replace
+from enum import Enum
 from typing import Callable
 
 import lightning as L
@@ -57,6 +58,20 @@ def window_generators(sparse: torch.Tensor, seed: int) -> list[torch.Generator]:
     input: a window gets the same sample whatever batch, order or process it is in."""
     windows = sparse.detach().float().cpu().contiguous().numpy()
     return [torch.Generator().manual_seed(zlib.crc32(w.tobytes(), seed)) for w in windows]
+
+
+class InferencePrecision(str, Enum):
+    """What ``MotionModule.predictor`` runs the networks in."""
+
+    fp32 = "fp32"
+    # bf16 autocast: matmuls in bf16 (AMX); LayerNorm, the residual stream and the sampler in
+    # fp32. A diffusion model's last step (t = 0, whose x0 estimate is the output) runs in
+    # fp32: rounding the output to bf16 adds frame-to-frame noise that jitter, a third
+    # difference x 60³, magnifies (+2.6 % jitter when every step is bf16, none this way).
+    # 1.5-2x faster on batches of windows on this CPU, slower on one window (the casts
+    # outweigh the matmuls); numbers in the README's "Speed" section.
+    bf16 = "bf16"
+    bf16_all = "bf16_all"  # bf16 at every step, the last too: what the fp32 last step buys
 
 
 class MotionModule(L.LightningModule):
@@ -163,37 +178,76 @@ class MotionModule(L.LightningModule):
             return ["had", "han_sp", "han_ap"] + (["pmr_only", "amr_only"] if ablations else [])
         return list(self.networks.keys())
 
-    def predictor(self, name: str, sampler: SamplerConfig | None = None, seed: int | None = None) -> Predictor:
-        """sparse (B, N, 54) -> real 6D (B, N, 132) for method ``name`` (see method_names)."""
+    def predictor(self, name: str, sampler: SamplerConfig | None = None, seed: int | None = None, *,
+                  precision: InferencePrecision | str = InferencePrecision.fp32, compiled: bool = False) -> Predictor:
+        """sparse (B, N, 54) -> real 6D (B, N, 132) for method ``name`` (see method_names).
+
+        Runs under ``torch.inference_mode``. ``precision=bf16`` runs the networks under bf16
+        autocast, but for a diffusion model's last step (see InferencePrecision); the
+        sampler's posterior math stays fp32. ``compiled`` runs them through ``torch.compile``
+        (compiled once per module and network, and once more per new batch size). Both are
+        opt-in: the default gives the fp32 numbers every table is computed with.
+        """
         sampler = sampler or self.cfg.sampler
         seed = self.cfg.eval.seed if seed is None else seed
+        precision = InferencePrecision(precision)
+        bf16 = precision is not InferencePrecision.fp32
+        net = lambda key: _inference_network(self, key, compiled)  # noqa: E731
         if not self.is_diffusion:
-            net = self.networks[name]
-            return lambda sparse: net(sparse.to(self.device))
+            regress = net(name)
 
-        def denoiser(net: nn.Module):
-            def call(x_t, t, cond):
-                out = net(x_t, t, cond)
-                return out.final if isinstance(out, HANOutput) else out
-            return call
+            def predict_direct(sparse: torch.Tensor) -> torch.Tensor:
+                with torch.inference_mode(), torch.autocast(sparse.device.type, torch.bfloat16, enabled=bf16):
+                    out = regress(sparse.to(self.device)).float()  # (B, N, 132)
+                return out.clone()  # a normal tensor, usable outside inference mode
+
+            return predict_direct
 
         if name in ("had", "pmr_only", "amr_only"):
-            denoisers = {"ap": denoiser(self.networks["han_ap"]), "sp": denoiser(self.networks["han_sp"])}
             phases = {"had": PhasePlan.had, "pmr_only": PhasePlan.pmr_only, "amr_only": PhasePlan.amr_only}[name]
             sampler = replace(sampler, phases=phases)
+            keys = {"ap": "han_ap", "sp": "han_sp"}
         else:
-            denoisers = {name: denoiser(self.networks[name])}
             sampler = replace(sampler, phases=PhasePlan.single, steps=self._single_steps(name, sampler))
+            keys = {name: name}
+        last_t = int(self.schedule.respace(sampler.steps).timesteps[0])  # the step that returns its x0
+        last_t = -1 if precision is InferencePrecision.bf16_all else last_t
+        denoisers = {k: _x0_denoiser(net(v), bf16, last_t, self.networks[v]) for k, v in keys.items()}
 
-        @torch.no_grad()
         def predict(sparse: torch.Tensor) -> torch.Tensor:
-            sparse = sparse.to(self.device)
-            x0 = composite_sample(denoisers, sparse, self.schedule, sampler, window_generators(sparse, seed),
-                                  motion_dim=MOTION_DIM, upper_mask=self.upper_mask)
-            return x0 * self.std + self.mean
+            with torch.inference_mode():
+                sparse = sparse.to(self.device)
+                x0 = composite_sample(denoisers, sparse, self.schedule, sampler, window_generators(sparse, seed),
+                                      motion_dim=MOTION_DIM, upper_mask=self.upper_mask)
+            return x0 * self.std + self.mean  # outside inference mode: a normal tensor
 
         return predict
 
     def _single_steps(self, name: str, sampler: SamplerConfig) -> int:
         # AGRoL's own test-time recipe: 5 respaced steps (protocol.md); a HAN alone uses R.
         return 5 if name == "agrol" else sampler.steps
+
+
+def _x0_denoiser(net: Callable, bf16: bool = False, last_t: int = 0, last_net: Callable | None = None):
+    """A network as the sampler's denoiser: its x0 estimate (HAN's final) in fp32. With
+    ``bf16``, under bf16 autocast at every step but the one at ``last_t`` (InferencePrecision),
+    which runs ``last_net`` (the eager network when ``net`` is compiled: one fp32 step does
+    not pay for a second compile)."""
+    def call(x_t, t, cond):
+        last = bf16 and int(t[0]) == last_t
+        with torch.autocast(x_t.device.type, torch.bfloat16, enabled=bf16 and not last):
+            out = (last_net if last and last_net is not None else net)(x_t, t, cond)
+        out = out.final if isinstance(out, HANOutput) else out
+        return out.float()
+    return call
+
+
+def _inference_network(module: MotionModule, name: str, compiled: bool) -> Callable:
+    """``module.networks[name]``, or its ``torch.compile``d twin, made once per module."""
+    net = module.networks[name]
+    if not compiled:
+        return net
+    cache = module.__dict__.setdefault("_compiled_networks", {})  # a plain dict: not registered as submodules
+    if name not in cache:
+        cache[name] = torch.compile(net, dynamic=False)
+    return cache[name]

@@ -1,0 +1,262 @@
+"""Online (streaming) reconstruction: push one tracking frame, get that frame's pose.
+
+Causal by construction: the pose of frame t is the last row of the model's output on the
+N frames ending at t (N = ``cfg.data.window``), front-padded by repeating the first row
+until N frames exist, exactly the protocol's padding. Nothing after t is ever read. For
+the diffusion methods every frame is a full sampler run (HAD at R = 8: 2·Rp + Ra = 10
+network calls on one window).
+
+What the stream does with the inputs (:class:`TrackerStream`):
+
+* the first frame has no previous one: its velocities are zero (the protocol drops it;
+  a stream cannot);
+* a lost sample (NaN, or a zero quaternion) holds that tracker's last valid pose, so the
+  model sees a tracker standing still; the frame it comes back has zero velocity (not a
+  jump of the whole lost distance in one frame). A tracker never seen yet is put where a
+  T-pose body under the head would have it. A frozen tracker (same numbers again) is valid
+  input: the model sees a still hand;
+* noise (:class:`NoiseMode`): ``fixed`` starts every window's sampler from the same noise,
+  so the pose is a smooth function of the input and consecutive frames agree;
+  ``per_window`` is the protocol's per-window seed (``MotionModule.predictor``), which
+  draws every frame's pose independently and shows as jitter.
+
+:func:`online_predictions` computes the same poses for a whole take in batches (what
+the measurements in ``online_eval`` use); the tests check it against frame-by-frame ``push``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from dataclasses import dataclass, replace
+from enum import Enum
+from typing import Callable
+
+import numpy as np
+import torch
+
+from ..diffusion import PhasePlan, SamplerConfig, composite_sample
+from ..geometry import MOTION_DIM, TRACKERS, Joint, rest_positions
+from .device import NUM_TRACKERS, Calibration, Convention, standing_rotation, to_model_world
+from .tracking_io import MIN_QUATERNION_NORM, hold_last_valid, sparse_from_trackers
+
+Predictor = Callable[[torch.Tensor], torch.Tensor]
+
+# --- The 54-d row's layout (protocol.md "Input": quantity first, then tracker) ----------
+ORIENTATION = slice(0, 18)
+ROTATION_VELOCITY = slice(18, 36)
+POSITION = slice(36, 45)
+VELOCITY = slice(45, 54)
+IDENTITY_6D = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0)  # first two columns of the identity
+
+
+class NoiseMode(str, Enum):
+    fixed = "fixed"  # one noise for every window: consecutive poses agree
+    per_window = "per_window"  # the protocol's: each window's own seed (MotionModule.predictor)
+
+
+# --- Predictors ------------------------------------------------------------------------
+
+
+def module_sampler(module, name: str) -> tuple[dict[str, Callable], SamplerConfig]:
+    """The denoisers and sampler settings ``MotionModule.predictor(name)`` runs (diffusion only)."""
+    from ..models import HANOutput
+
+    def denoiser(net):
+        def call(x_t, t, cond):
+            out = net(x_t, t, cond)
+            return out.final if isinstance(out, HANOutput) else out
+        return call
+
+    sampler = module.cfg.sampler
+    plans = {"had": PhasePlan.had, "pmr_only": PhasePlan.pmr_only, "amr_only": PhasePlan.amr_only}
+    if name in plans:
+        nets = {"ap": denoiser(module.networks["han_ap"]), "sp": denoiser(module.networks["han_sp"])}
+        return nets, replace(sampler, phases=plans[name])
+    return {name: denoiser(module.networks[name])}, replace(sampler, phases=PhasePlan.single,
+                                                            steps=module._single_steps(name, sampler))
+
+
+def sampler_predictor(module, name: str, noise: NoiseMode = NoiseMode.fixed, seed: int | None = None) -> Predictor:
+    """(B, N, 54) -> real 6D (B, N, 132) for method ``name``, with ``noise``'s seeding."""
+    if not module.is_diffusion or NoiseMode(noise) is NoiseMode.per_window:
+        return module.predictor(name, seed=seed)
+    denoisers, sampler = module_sampler(module, name)
+    seed = module.cfg.eval.seed if seed is None else seed
+
+    def predict(sparse: torch.Tensor) -> torch.Tensor:
+        with torch.inference_mode():
+            sparse = sparse.to(module.device)
+            generators = fixed_generators(sparse.shape[0], seed)
+            x0 = composite_sample(denoisers, sparse, module.schedule, sampler, generators, motion_dim=MOTION_DIM,
+                                  upper_mask=module.upper_mask)
+        return x0 * module.std + module.mean  # outside inference mode: a normal tensor
+
+    return predict
+
+
+def fixed_generators(count: int, seed: int) -> list[torch.Generator]:
+    """``count`` generators in the same state: every window draws the same noise."""
+    return [torch.Generator().manual_seed(seed) for _ in range(count)]
+
+
+def causal_window_index(frames: torch.Tensor, window: int) -> torch.Tensor:
+    """(F,) target frames -> (F, N) the rows of the window ending at each (front padding reads row 0)."""
+    return (frames[:, None] + torch.arange(1 - window, 1)[None]).clamp_min(0)
+
+
+def online_predictions(predictor: Predictor, rows: torch.Tensor, window: int, batch_size: int = 64,
+                       frames: torch.Tensor | None = None) -> torch.Tensor:
+    """rows (T, 54) as the stream built them -> (F, 132): each frame's pose from its causal
+    window (``frames``: which ones, default all), batched. The same numbers as ``push``."""
+    frames = torch.arange(rows.shape[0]) if frames is None else frames
+    out = []
+    with torch.no_grad():
+        for first in range(0, len(frames), batch_size):
+            index = causal_window_index(frames[first : first + batch_size], window)
+            out.append(predictor(rows[index].float())[:, -1].double().cpu())  # (b, 132): the newest frame
+    return torch.cat(out)
+
+
+# --- Inputs, frame by frame ----------------------------------------------------------------
+
+
+class TrackerStream:
+    """Tracker frames in, 54-d rows out, causally (the rules in the module doc).
+
+    offsets (22, 3): the model's skeleton, for where a tracker never seen yet would be.
+    """
+
+    def __init__(self, offsets: torch.Tensor):
+        rest = rest_positions(offsets.double())  # (22, 3) body frame, T-pose
+        self.rest_from_head = rest[list(TRACKERS)] - rest[Joint.head]  # (3, 3)
+        self.rest_head_height = float(rest[Joint.head, 1] - rest[:, 1].min())
+        self.reset()
+
+    def reset(self) -> None:
+        self.last_pos: torch.Tensor | None = None  # (3, 3) the pose used at the previous frame
+        self.last_rot: torch.Tensor | None = None
+        self.seen = torch.zeros(NUM_TRACKERS, dtype=torch.bool)
+        self.held = torch.zeros(NUM_TRACKERS, dtype=torch.bool)
+
+    def _unseen(self, pos: torch.Tensor, rot: torch.Tensor, known: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Fill trackers in ``~known`` from a T-pose body under the head (or standing at the origin)."""
+        if known[0]:
+            left = rot[0][:, 0]  # the head's left (SMPL +X)
+            head = pos[0]
+        else:
+            left = torch.tensor([1.0, 0.0, 0.0], dtype=pos.dtype)  # AMASS's rest: facing -Y, left +X
+            head = torch.tensor([0.0, 0.0, self.rest_head_height], dtype=pos.dtype)
+        body = standing_rotation(left)
+        guess_pos = head + self.rest_from_head.to(pos) @ body.T  # (3, 3)
+        guess_rot = body.expand(NUM_TRACKERS, 3, 3)
+        mask = ~known
+        return torch.where(mask[:, None], guess_pos, pos), torch.where(mask[:, None, None], guess_rot, rot)
+
+    def push(self, positions: torch.Tensor, rotations: torch.Tensor, valid: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """positions (3, 3), rotations (3, 3, 3) model world, valid (3,) -> (row (54,), held (3,))."""
+        if self.last_pos is None:
+            pos, rot = positions.clone(), rotations.clone()
+        else:
+            pos = torch.where(valid[:, None], positions, self.last_pos)
+            rot = torch.where(valid[:, None, None], rotations, self.last_rot)
+        self.seen |= valid
+        if not bool(self.seen.all()):
+            pos, rot = self._unseen(pos, rot, self.seen)
+        restart = valid & self.held  # back after a loss: no velocity across the gap
+        previous_pos = pos if self.last_pos is None else self.last_pos
+        previous_rot = rot if self.last_rot is None else self.last_rot
+        row = sparse_from_trackers(torch.stack([previous_pos, pos]), torch.stack([previous_rot, rot]))[0]  # (54,)
+        for k in torch.nonzero(restart).flatten().tolist():
+            row[ROTATION_VELOCITY.start + 6 * k : ROTATION_VELOCITY.start + 6 * k + 6] = torch.tensor(IDENTITY_6D)
+            row[VELOCITY.start + 3 * k : VELOCITY.start + 3 * k + 3] = 0.0
+        self.last_pos, self.last_rot = pos, rot
+        self.held = ~valid
+        return row, ~valid
+
+
+def stream_sparse(positions: torch.Tensor, rotations: torch.Tensor, valid: torch.Tensor | None = None,
+                  offsets: torch.Tensor | None = None) -> torch.Tensor:
+    """A whole take through :class:`TrackerStream`: (T, 3, 3), (T, 3, 3, 3), valid (T, 3) -> (T, 54).
+
+    Without losses this is the protocol's rows with one zero-velocity row for frame 0 in
+    front, computed at once; with losses, frame by frame (``offsets`` then needed only if
+    a tracker is lost from the very first frame)."""
+    if valid is None or bool(valid.all()):
+        first = sparse_from_trackers(positions[[0, 0]], rotations[[0, 0]])  # (1, 54): zero velocity
+        return torch.cat([first, sparse_from_trackers(positions, rotations)])
+    stream = TrackerStream(offsets if offsets is not None else torch.zeros(22, 3, dtype=torch.float64))
+    safe_pos = torch.where(valid[..., None], positions, torch.zeros_like(positions))
+    safe_rot = torch.where(valid[..., None, None], rotations, torch.eye(3, dtype=rotations.dtype).expand_as(rotations))
+    return torch.stack([stream.push(p, r, v)[0] for p, r, v in zip(safe_pos, safe_rot, valid)])
+
+
+def held_positions(positions: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """(T, 3, 3) with each lost sample replaced by its tracker's last valid one (what the stream uses)."""
+    return torch.from_numpy(hold_last_valid(positions.numpy(), valid.numpy()))
+
+
+# --- The streaming reconstructor ------------------------------------------------------------
+
+
+@dataclass
+class StreamPose:
+    """One frame's pose: local_rotations (22, 3, 3) (joint 0 global), root_translation (3,),
+    positions (22, 3) world metres, held (3,) which trackers were held, seconds the push took."""
+
+    local_rotations: torch.Tensor
+    root_translation: torch.Tensor
+    positions: torch.Tensor
+    held: torch.Tensor
+    seconds: float
+
+
+class StreamingReconstructor:
+    """``push(positions (3, 3), quaternions (3, 4))`` at 60 fps -> :class:`StreamPose` of that frame.
+
+    Trackers in the order head, left hand, right hand; quaternions x, y, z, w in
+    ``convention``; NaN (or a zero quaternion) marks a lost sample. ``calibration`` as in
+    ``tracking_io``.
+    """
+
+    def __init__(self, module, method: str | None = None, noise: NoiseMode = NoiseMode.fixed,
+                 convention: Convention = Convention.amass, calibration: Calibration | None = None):
+        from .reconstruct import default_method
+
+        self.method = method or default_method(module)
+        self.window = int(module.cfg.data.window)
+        self.predictor = sampler_predictor(module.eval(), self.method, noise)
+        self.offsets = module.offsets.detach().double().cpu()
+        self.convention = Convention(convention)
+        self.calibration = calibration
+        self.trackers = TrackerStream(self.offsets)
+        self.rows: deque[torch.Tensor] = deque(maxlen=self.window)
+
+    def reset(self) -> None:
+        self.trackers.reset()
+        self.rows.clear()
+
+    def push(self, positions, quaternions) -> StreamPose:
+        from .reconstruct import pose_from_rot6d
+
+        start = time.perf_counter()
+        pos = torch.as_tensor(np.asarray(positions, dtype=np.float64)).reshape(NUM_TRACKERS, 3)
+        quat = torch.as_tensor(np.asarray(quaternions, dtype=np.float64)).reshape(NUM_TRACKERS, 4)
+        norms = torch.linalg.norm(torch.nan_to_num(quat), dim=-1)
+        valid = torch.isfinite(pos).all(-1) & torch.isfinite(quat).all(-1) & (norms > MIN_QUATERNION_NORM)
+        pos = torch.where(valid[:, None], pos, torch.zeros_like(pos))
+        quat = torch.where(valid[:, None], quat / norms.clamp_min(MIN_QUATERNION_NORM)[:, None],
+                           torch.tensor([0.0, 0.0, 0.0, 1.0], dtype=quat.dtype))
+        pos, rot = to_model_world(pos, quat, self.convention)
+        if self.calibration is not None:
+            pos, rot = self.calibration.apply(pos, rot)
+        row, held = self.trackers.push(pos, rot, valid)
+        self.rows.append(row)
+        rows = list(self.rows)
+        window = torch.stack([rows[0]] * (self.window - len(rows)) + rows)  # (N, 54) front-padded
+        with torch.no_grad():
+            rot6d = self.predictor(window[None].float())[0, -1:].double().cpu()  # (1, 132)
+        head = self.trackers.last_pos[0:1]  # (1, 3) the head actually used (held if lost)
+        local, root, joints = pose_from_rot6d(rot6d, self.offsets, head)
+        return StreamPose(local_rotations=local[0], root_translation=root[0], positions=joints[0], held=held,
+                          seconds=time.perf_counter() - start)

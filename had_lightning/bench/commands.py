@@ -1,0 +1,58 @@
+"""``python -m had_lightning bench``: writes bench.json and prints the markdown table."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def register(subparsers) -> None:
+    bench = subparsers.add_parser("bench", help="speed of HAD and its peers on this machine (bench.json + table)")
+    bench.add_argument("--out", default="bench.json", help="where the results go (default: ./bench.json)")
+    bench.add_argument("--quick", action="store_true", help="about a minute: tiny networks, few rounds")
+    bench.add_argument("--precision", choices=("bf16", "fp32"), help="the fast path's precision (default: bf16)")
+    bench.add_argument("--threads", type=int, help="intra-op threads (default: all cores; online is always 1)")
+    bench.add_argument("--size", action="append", choices=("default", "paper", "tiny"),
+                       help="network sizes, first one leads (repeatable; default: default, paper)")
+    bench.add_argument("--checkpoint", help="trained HAD checkpoint for the bf16 metric check "
+                       "(default: runs/had/checkpoints/best.ckpt)")
+    bench.add_argument("--cache", help="prepared data for the metric check and the data loader (default: cache/bundled)")
+    bench.add_argument("--compile", action="store_true", help="add the torch.compile study (cold cache, ~3 min more)")
+    bench.add_argument("--no-training", action="store_true", help="skip the training measurements")
+    bench.set_defaults(func=_bench)
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from .report import render
+    from .suite import BenchOptions, run_bench
+
+    options = BenchOptions.quick() if args.quick else BenchOptions()
+    changes = {}
+    if args.precision:
+        changes["precision"] = args.precision
+    if args.threads:
+        changes["threads"] = args.threads
+    if args.size:
+        changes["sizes"] = tuple(args.size)
+        if options.training_size not in args.size:
+            changes["training_size"] = args.size[0]
+    if args.checkpoint:
+        changes["checkpoint"] = args.checkpoint
+    if args.cache:
+        changes["cache"] = args.cache
+    if args.compile:
+        changes["compile"] = True
+    if args.no_training:
+        changes["training_steps"] = 0
+    options = replace(options, **changes)
+    command = "python -m had_lightning bench" + ("".join(f" {a}" for a in sys.argv[2:]) if sys.argv[1:2] == ["bench"] else "")
+    result = run_bench(options, command=command)
+    out = Path(args.out)
+    out.write_text(json.dumps(result, indent=1) + "\n")
+    print(render(result))
+    print(f"\nwrote {out}")
+    return 0

@@ -1,0 +1,154 @@
+"""The whole bench, in one process: its options, the run, and bench.json's dict."""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import torch
+
+from ..data.datamodule import REPO_ROOT
+from .sampling import HAN_SIZES, MODELS, batch_scaling, han_size_study, offline_costs, size_config, size_entry
+
+
+@dataclass
+class BenchOptions:
+    sizes: tuple[str, ...] = ("default", "paper")
+    precision: str = "bf16"  # the fast path's; fp32 is always timed beside it
+    threads: int = 0  # offline and training threads (0: torch's default, the cores)
+    batch: dict[str, int] = field(default_factory=lambda: {"default": 16, "paper": 8, "tiny": 4})
+    rounds: int = 5  # interleaved rounds of the offline timings
+    peak_size: int = 2048
+    scaling_batches: tuple[int, ...] = (1, 4, 16, 64)  # HAD and AGRoL at the first size
+    pair: bool = True  # time PMR's vmapped pair against two calls
+    online_frames: int = 100  # per model and precision, one thread
+    training_steps: int = 4  # measured steps per round (plus one warm-up)
+    training_rounds: int = 3
+    training_size: str = "default"
+    compile: bool = False  # cold torch.compile of HAD and AGRoL at the first size (~3 min more)
+    han_sizes: bool = True  # HAD at smaller HANs against AGRoL
+    kernels: bool = True
+    profile: bool = True  # matmul share of HAD's and AGRoL's time
+    checkpoint: str = str(REPO_ROOT / "runs" / "had" / "checkpoints" / "best.ckpt")
+    cache: str = str(REPO_ROOT / "cache" / "bundled")
+    accuracy: bool = True
+    accuracy_takes: int = 0  # 0: every val take
+
+    @classmethod
+    def quick(cls) -> BenchOptions:
+        """Seconds, not minutes: tiny networks, one thread, few rounds, no checkpoint (the test's run)."""
+        return cls(sizes=("tiny",), threads=1, rounds=2, peak_size=512, scaling_batches=(1, 4), online_frames=8,
+                   training_steps=2, training_rounds=1, training_size="tiny", accuracy=False)
+
+
+def _log(message: str) -> None:
+    print(f"[bench {time.strftime('%H:%M:%S')}] {message}", flush=True)
+
+
+def machine() -> dict:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "threads": torch.get_num_threads(), "torch": torch.__version__,
+            "load_average_at_start": list(os.getloadavg()) if hasattr(os, "getloadavg") else None}
+
+
+def run_bench(options: BenchOptions, command: str = "python -m had_lightning bench") -> dict:
+    """Everything the bench measures, as bench.json's dict (the thread count is restored after)."""
+    threads = torch.get_num_threads()
+    if options.threads:
+        torch.set_num_threads(options.threads)
+    try:
+        return _run(options, command)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _run(options: BenchOptions, command: str) -> dict:
+    from .accuracy import precision_effect
+    from .compiled import compile_gain
+    from .kernels import kernel_swaps
+    from .online import online_latencies
+    from .pair import pair_against_two_calls
+    from .peak import matmul_peaks
+    from .profile import sampler_time_by_op
+    from .training import training_cost
+
+    started = time.perf_counter()
+    fast = options.precision
+    result: dict = {"command": command, "machine": machine(), "precision": fast}
+    load = result["machine"]["load_average_at_start"]
+    if load and load[0] > 0.5 * (os.cpu_count() or 1) and torch.get_num_threads() > 1:
+        _log(f"warning: the machine is busy (load {load[0]:.1f} on {os.cpu_count()} cores); with "
+             f"{torch.get_num_threads()} threads OpenMP waits on the other jobs and small ops slow down "
+             "many-fold; --threads 1 gives steadier ratios")
+
+    _log(f"matmul peak {options.peak_size}^3")
+    peaks = matmul_peaks(options.peak_size)
+    result["peak_gflops"] = peaks[fast]
+    result["peak_gflops_by_dtype"] = peaks
+    result["peak_size"] = options.peak_size
+
+    first = options.sizes[0]
+    for size in options.sizes:
+        cfg = size_config(size)
+        batch = options.batch[size]
+        # AvatarPoser has one size (its paper's): timed once, at the first size.
+        models = MODELS if size == first else tuple(m for m in MODELS if m != "avatarposer")
+        _log(f"offline sampling, {size} size, {batch} windows per call")
+        costs = offline_costs(cfg, batch, options.rounds, peaks, fast, models=models)
+        if "avatarposer" not in costs:
+            costs["avatarposer"] = result[first]["_costs"]["avatarposer"]
+        result[size] = {**size_entry(costs, peaks, fast, batch), "_costs": costs}
+    for size in options.sizes:
+        result[size].pop("_costs")
+    result["had_vs_agrol"] = result[first]["had_vs_agrol"]
+    result["had_peak_fraction"] = result[first]["had_peak_fraction"]
+    result["size"] = first
+
+    cfg = size_config(first)
+    batch = options.batch[first]
+    precisions = tuple(dict.fromkeys(("fp32", fast)))
+    if options.profile:
+        _log("time by op (one profiled call each)")
+        result["time_by_op"] = sampler_time_by_op(
+            cfg, batch, precisions, {m: result[first][m]["gflop_per_pose"] for m in ("had", "agrol")})
+    if options.scaling_batches:
+        _log("batch scaling")
+        result["batch_scaling"] = batch_scaling(cfg, options.scaling_batches, max(options.rounds // 2, 1), fast)
+    if options.han_sizes and first == "default":
+        _log("HAN sizes: HAD against AGRoL")
+        result["han_sizes"] = han_size_study(cfg, HAN_SIZES, batch, max(options.rounds - 1, 1), fast)
+    if options.pair:
+        _log("PMR pair (vmap) against two calls")
+        result["pmr_pair"] = pair_against_two_calls(cfg, sorted({1, batch}), precisions, options.rounds)
+    if options.online_frames:
+        _log(f"online latency, {options.online_frames} frames per model, 1 thread")
+        result["online"] = online_latencies(cfg, options.online_frames, precisions)
+    if options.training_steps:
+        _log("training: Lightning against a bare loop; data waiting")
+        tcfg = size_config(options.training_size)
+        if options.training_size == "tiny":
+            tcfg = replace(tcfg, data=replace(tcfg.data, batch_size=8))
+        result["training"] = asdict(training_cost(tcfg, options.training_steps, options.training_rounds, options.cache))
+    if options.compile:
+        _log("torch.compile (cold cache)")
+        result["compile"] = compile_gain(cfg, batch, options.rounds, fast)
+    if options.kernels:
+        _log("kernel swaps")
+        result["kernels"] = kernel_swaps(batch, cfg.data.window, cfg.han.latent_dim, options.rounds)
+    if options.accuracy:
+        _log("bf16 against fp32 on the checkpoint's val takes")
+        result["bf16_metrics"] = precision_effect(options.checkpoint, options.cache, max_sequences=options.accuracy_takes)
+    else:
+        result["bf16_metrics"] = {"skipped": "not asked for (--quick)"}
+    result["seconds"] = time.perf_counter() - started
+    return result

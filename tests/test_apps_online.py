@@ -1,0 +1,135 @@
+"""The streaming reconstructor: push equals the batched measurement, causality, tracking loss, latency."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+import torch
+
+from apps_support import WINDOW, load_tiny, one_thread, tiny_run
+from had_lightning.apps.online import (
+    NoiseMode,
+    StreamingReconstructor,
+    module_sampler,
+    online_predictions,
+    sampler_predictor,
+    stream_sparse,
+)
+from had_lightning.apps.online_eval import measure_latency, split_takes
+from had_lightning.apps.reconstruct import pose_from_rot6d
+from had_lightning.cli import main as cli_main
+from had_lightning.data.dataset import MotionCache
+from had_lightning.diffusion import composite_sample
+from had_lightning.geometry import MOTION_DIM, Joint, matrix_to_quaternion, quaternion_to_matrix
+from had_lightning.training.module import window_generators
+
+FRAMES = WINDOW + 30  # past the point where the window fills
+
+
+@pytest.fixture(scope="module")
+def module(tmp_path_factory, prepared_cache):
+    return load_tiny(tiny_run(tmp_path_factory, prepared_cache))
+
+
+@pytest.fixture(scope="module")
+def take(prepared_cache):
+    return split_takes(MotionCache(prepared_cache), "test")[0]
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    with one_thread():
+        yield
+
+
+def push_all(streamer, positions, quaternions):
+    streamer.reset()
+    return [streamer.push(p, q) for p, q in zip(positions, quaternions)]
+
+
+def test_module_sampler_is_what_the_module_predictor_runs(module):
+    # The online predictor rebuilds the module's sampler; with the protocol's per-window
+    # generators it must give the module's own numbers.
+    sparse = torch.randn(3, WINDOW, 54)
+    for name in ("had", "han_sp", "amr_only"):
+        denoisers, config = module_sampler(module, name)
+        with torch.no_grad():
+            x0 = composite_sample(denoisers, sparse, module.schedule, config, window_generators(sparse, module.cfg.eval.seed),
+                                  motion_dim=MOTION_DIM, upper_mask=module.upper_mask)
+        assert torch.allclose(x0 * module.std + module.mean, module.predictor(name)(sparse), atol=1e-6), name
+
+
+@pytest.mark.parametrize("noise", [NoiseMode.fixed, NoiseMode.per_window])
+def test_push_equals_the_batched_online_predictions(module, take, noise):
+    positions, rotations = take.positions[:FRAMES], take.rotations[:FRAMES]
+    valid = torch.ones(FRAMES, 3, dtype=torch.bool)
+    valid[40:60, 1] = False  # a lost left hand in the middle
+    quats = matrix_to_quaternion(rotations).clone()
+    quats[~valid] = float("nan")
+    poses = push_all(StreamingReconstructor(module, noise=noise), positions, quats)
+    # The rotations the stream sees, bit for bit (per-window noise is seeded by the input's bytes).
+    seen = quaternion_to_matrix(matrix_to_quaternion(rotations))
+    rows = stream_sparse(positions, seen, valid)
+    rot6d = online_predictions(sampler_predictor(module, "had", noise), rows, WINDOW, batch_size=16)
+    from had_lightning.apps.online import held_positions
+
+    _, _, joints = pose_from_rot6d(rot6d, module.offsets.double(), held_positions(positions, valid)[:, 0])
+    stream = torch.stack([p.positions for p in poses])
+    assert float((stream - joints).abs().max()) < 1e-4
+    assert [bool(p.held[1]) for p in poses] == (~valid[:, 1]).tolist()
+
+
+def test_stream_rows_are_the_protocol_rows(take):
+    rows = stream_sparse(take.positions, take.rotations)
+    assert torch.allclose(rows[1:].float(), take.features.sparse, atol=1e-5)
+    assert torch.equal(rows[0, 45:54], torch.zeros(9, dtype=rows.dtype))  # frame 0: no velocity
+
+
+def test_outputs_never_read_the_future(module, take):
+    positions, quats = take.positions[:FRAMES].clone(), matrix_to_quaternion(take.rotations[:FRAMES])
+    streamer = StreamingReconstructor(module)
+    first = push_all(streamer, positions, quats)
+    positions[60:] += 0.5  # a different future
+    second = push_all(streamer, positions, quats)
+    assert all(torch.equal(a.positions, b.positions) for a, b in zip(first[:60], second[:60]))
+    assert not torch.equal(first[70].positions, second[70].positions)
+
+
+def test_a_lost_or_frozen_hand_still_gives_a_pose_every_frame(module, take):
+    positions, quats = take.positions[:150].clone(), matrix_to_quaternion(take.rotations[:150]).clone()
+    positions[:5, 2] = float("nan")  # right hand not seen yet at the start
+    positions[60:120, 1] = float("nan")  # left hand lost for 1 s
+    quats[60:120, 1] = 0.0
+    positions[80:140, 2] = positions[79, 2]  # right hand frozen
+    poses = push_all(StreamingReconstructor(module), positions, quats)
+    assert len(poses) == 150 and all(torch.isfinite(p.positions).all() for p in poses)
+    assert [bool(p.held[1]) for p in poses] == [60 <= i < 120 for i in range(150)]
+    assert all(bool(p.held[2]) == (i < 5) for i, p in enumerate(poses))
+    # The head stays on the tracked head throughout.
+    for i in (0, 70, 130):
+        assert torch.allclose(poses[i].positions[Joint.head], take.positions[i, 0], atol=1e-6)
+
+
+def test_latency_is_measured_per_pushed_frame(module, take):
+    stats = measure_latency(StreamingReconstructor(module), take.positions, matrix_to_quaternion(take.rotations),
+                            frames=30, warmup=3)
+    assert 0 < stats.p50_ms <= stats.p99_ms <= stats.max_ms and stats.frames == 30 and stats.threads == 1
+    assert 0 < stats.cpu_p50_ms <= stats.cpu_p99_ms
+
+
+def test_stream_command_reports_online_offline_loss_and_latency(module, tmp_path_factory, prepared_cache, tmp_path, capsys):
+    run = tiny_run(tmp_path_factory, prepared_cache)
+    out = tmp_path / "stream.json"
+    assert cli_main(["stream", "--run", str(run), "--cache", str(prepared_cache), "--max-takes", "1",
+                     "--latency-frames", "10", "--out", str(out)]) == 0
+    report = json.loads(out.read_text())
+    for side in ("offline", "online"):
+        assert math.isfinite(report[side]["mpjpe"]) and report[side]["mpjpe"] > 0
+    loss = report["loss"]
+    assert loss["tracker"] == "left_hand" and loss["seconds"] == 1.0 and loss["takes"] == 1
+    assert math.isfinite(loss["during"]["lost_joint_pe"])
+    assert report["latency"]["p99_ms"] >= report["latency"]["p50_ms"] > 0
+    text = capsys.readouterr().out
+    assert "online (causal)" in text and "p50" in text and out.with_suffix(".md").exists()

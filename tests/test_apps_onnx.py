@@ -1,0 +1,154 @@
+"""ONNX export: the unrolled sampler is the composite sampler, onnxruntime reproduces PyTorch to 1e-4,
+and the JSON recipe run step by step over the denoiser files gives the same motion."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+
+from apps_support import WINDOW, load_tiny, one_thread, tiny_overrides, tiny_run
+from had_lightning.apps.onnx_export import TOLERANCE, export, unrolled_sampler
+from had_lightning.apps.online import module_sampler
+from had_lightning.cli import main as cli_main
+from had_lightning.diffusion import SamplerKind, composite_sample
+from had_lightning.geometry import MOTION_DIM, SPARSE_DIM
+from had_lightning.training.module import window_generators
+
+ort = pytest.importorskip("onnxruntime")
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory, prepared_cache):
+    return tiny_run(tmp_path_factory, prepared_cache)
+
+
+@pytest.fixture(scope="module")
+def module(run_dir):
+    return load_tiny(run_dir)
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    with one_thread():
+        yield
+
+
+def same_noise(generators: list[torch.Generator], draws: int) -> torch.Tensor:
+    """(draws, B, N, 132): what composite_sample draws from each window's generator, in order
+    (x_T, then one per noisy step), drawn from copies of the generators."""
+    copies = [torch.Generator().set_state(g.get_state()) for g in generators]
+    return torch.stack([torch.stack([torch.randn(WINDOW, MOTION_DIM, generator=g) for _ in range(draws)]) for g in copies], 1)
+
+
+@pytest.mark.parametrize("method", ["had", "han_sp", "pmr_only", "amr_only"])
+def test_unrolled_sampler_is_the_composite_sampler(module, method):
+    cond = torch.randn(3, WINDOW, SPARSE_DIM)
+    generators = window_generators(cond, module.cfg.eval.seed)
+    sampler = unrolled_sampler(module, method)
+    noise = same_noise(generators, len(sampler.steps))
+    want = module.predictor(method)(cond)  # draws from the original generators
+    with torch.no_grad():
+        got = sampler(cond, noise)
+    assert torch.allclose(got, want, atol=1e-5)
+
+
+def test_unrolled_ddim_is_the_composite_ddim(module):
+    denoisers, config = module_sampler(module, "had")
+    config = replace(config, kind=SamplerKind.ddim, eta=0.5)
+    cond = torch.randn(2, WINDOW, SPARSE_DIM)
+    generators = window_generators(cond, 7)
+    noise = same_noise(generators, config.steps)
+    with torch.no_grad():
+        want = composite_sample(denoisers, cond, module.schedule, config, generators, motion_dim=MOTION_DIM,
+                                upper_mask=module.upper_mask) * module.std + module.mean
+        from had_lightning.apps.onnx_export import UnrolledSampler, X0Denoiser, sampler_steps
+
+        nets = {"ap": X0Denoiser(module.networks["han_ap"]), "sp": X0Denoiser(module.networks["han_sp"])}
+        got = UnrolledSampler(nets, sampler_steps(module.schedule, config), module.upper_mask, module.mean, module.std)(cond, noise)
+    assert torch.allclose(got, want, atol=1e-5)
+
+
+@pytest.fixture(scope="module")
+def exported(module, tmp_path_factory):
+    return export(module, tmp_path_factory.mktemp("onnx"))
+
+
+def test_onnxruntime_reproduces_pytorch(exported, module):
+    names = {p.name for p in exported.files}
+    assert {"han_sp_denoiser.onnx", "han_ap_denoiser.onnx", "had_sampler_R8.onnx", "had_sampler.json", "fixed_noise.npy"} <= names
+    assert set(exported.max_abs_diff) == {"han_sp_denoiser.onnx", "han_ap_denoiser.onnx", "had_sampler_R8.onnx"}
+    assert max(exported.max_abs_diff.values()) < TOLERANCE
+    # Batch is dynamic: one window through the unrolled sampler, against the module's own predictor.
+    session = ort.InferenceSession(str(exported.folder / "had_sampler_R8.onnx"), providers=["CPUExecutionProvider"])
+    cond = torch.randn(1, WINDOW, SPARSE_DIM)
+    generators = window_generators(cond, module.cfg.eval.seed)
+    noise = same_noise(generators, 8)
+    got = session.run(None, {"cond": cond.numpy(), "noise": noise.numpy()})[0]
+    want = module.predictor("had")(cond).numpy()
+    assert np.abs(got - want).max() < TOLERANCE
+
+
+def test_fixed_noise_file_is_the_online_noise(exported, module):
+    from had_lightning.apps.online import NoiseMode, sampler_predictor
+
+    noise = np.load(exported.folder / "fixed_noise.npy")
+    assert noise.shape == (8, 1, WINDOW, MOTION_DIM)
+    session = ort.InferenceSession(str(exported.folder / "had_sampler_R8.onnx"), providers=["CPUExecutionProvider"])
+    cond = torch.randn(1, WINDOW, SPARSE_DIM)
+    got = session.run(None, {"cond": cond.numpy(), "noise": noise})[0]
+    want = sampler_predictor(module, "had", NoiseMode.fixed)(cond).numpy()
+    assert np.abs(got - want).max() < TOLERANCE
+
+
+def test_the_json_recipe_step_by_step_gives_the_same_motion(exported, module):
+    recipe = json.loads((exported.folder / "had_sampler.json").read_text())
+    assert recipe["window"] == WINDOW and len(recipe["steps"]) == 8
+    assert [s["kind"] for s in recipe["steps"]] == ["pmr", "pmr", "ap", "sp", "ap", "sp", "ap", "sp"]
+    sessions = {k: ort.InferenceSession(str(exported.folder / f), providers=["CPUExecutionProvider"])
+                for k, f in recipe["denoisers"].items()}
+    upper = np.zeros(MOTION_DIM, dtype=bool)
+    upper[recipe["pmr_upper_features"]] = True
+    cond = np.random.default_rng(0).standard_normal((2, WINDOW, SPARSE_DIM)).astype(np.float32)
+    noise = np.random.default_rng(1).standard_normal((8, 2, WINDOW, MOTION_DIM)).astype(np.float32)
+
+    def denoise(kind: str, x, t):
+        return sessions[kind].run(None, {"x_t": x, "t": np.full(x.shape[0], t, dtype=np.int64), "cond": cond})[0]
+
+    x = noise[0]
+    for s, step in enumerate(recipe["steps"]):
+        if step["kind"] == "pmr":
+            x0 = np.where(upper, denoise("ap", x, step["t"]), denoise("sp", x, step["t"]))
+        else:
+            x0 = denoise(step["kind"], x, step["t"])
+        x = step["coef_x0"] * x0 + step["coef_xt"] * x
+        if step["coef_noise"]:
+            x = x + step["coef_noise"] * noise[s + 1]
+    motion = x * np.asarray(recipe["std"]) + np.asarray(recipe["mean"])
+    with torch.no_grad():
+        want = unrolled_sampler(module, "had")(torch.from_numpy(cond), torch.from_numpy(noise)).numpy()
+    assert np.abs(motion - want).max() < TOLERANCE
+
+
+def test_agrol_denoiser_exports_too(tmp_path, prepared_cache):
+    from had_lightning.config import load_config, to_container
+    from had_lightning.training.module import MotionModule
+
+    cfg = load_config([], tiny_overrides(prepared_cache, tmp_path, "method=agrol"))
+    module = MotionModule(to_container(cfg)).eval()  # untrained weights are weights all the same
+    report = export(module, tmp_path / "agrol")
+    assert {p.name for p in report.files} >= {"agrol_denoiser.onnx", "agrol_sampler_R5.onnx", "agrol_sampler.json"}
+    assert max(report.max_abs_diff.values()) < TOLERANCE
+    steps = json.loads((tmp_path / "agrol" / "agrol_sampler.json").read_text())["steps"]
+    assert [s["t"] for s in steps] == [800, 600, 400, 200, 0]  # AGRoL's 5 respaced test steps
+
+
+def test_export_command_with_fewer_steps(run_dir, tmp_path, capsys):
+    assert cli_main(["export", "--run", str(run_dir), "--steps", "4", "--out", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out
+    assert "had_sampler_R4.onnx  (onnxruntime vs PyTorch: max abs diff" in out
+    recipe = json.loads((tmp_path / "out" / "had_sampler.json").read_text())
+    assert [s["kind"] for s in recipe["steps"]] == ["pmr", "ap", "sp", "ap"]  # Rp = 1 of 4 (25 %)

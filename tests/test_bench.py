@@ -1,0 +1,99 @@
+"""``bench --quick`` end to end (tiny networks), and the bench's measuring tools. No timing
+assertions: only the schema, signs, and that the ratios are the ratios of the numbers."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+from torch import nn
+
+from had_lightning.bench.flops import count_flops
+from had_lightning.bench.sampling import MODELS
+from had_lightning.bench.timing import Timing, interleaved
+from had_lightning.cli import main as cli_main
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory) -> tuple[dict, str]:
+    out = tmp_path_factory.mktemp("bench") / "bench.json"
+    threads = torch.get_num_threads()
+    import contextlib
+    import io
+
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert cli_main(["bench", "--quick", "--out", str(out)]) == 0
+    assert torch.get_num_threads() == threads  # the bench restores it
+    return json.loads(out.read_text()), printed.getvalue()
+
+
+def test_bench_json_has_every_model_with_consistent_numbers(quick):
+    result, _ = quick
+    size = result["size"]
+    entry = result[size]
+    peak = result["peak_gflops"]
+    assert peak > 0 and result["peak_gflops_by_dtype"]["fp32"] > 0 and result["peak_gflops_by_dtype"]["bf16"] > 0
+    for name in MODELS:
+        cost = entry[name]
+        for key in ("ms_per_pose", "gflops", "gflop_per_pose", "fp32_ms_per_pose", "fp32_gflops", "peak_fraction",
+                    "fp32_peak_fraction"):
+            assert cost[key] > 0, (name, key, cost[key])
+        assert cost["params"] > 0 and cost["network_calls"] >= 1
+        # achieved rate = counted FLOPs / measured time
+        assert cost["gflops"] == pytest.approx(cost["gflop_per_pose"] / (cost["ms_per_pose"] / 1e3), rel=1e-6)
+        assert cost["peak_fraction"] == pytest.approx(cost["gflops"] / peak, rel=1e-6)
+        assert cost["fp32_peak_fraction"] == pytest.approx(cost["fp32_gflops"] / result["peak_gflops_by_dtype"]["fp32"],
+                                                           rel=1e-6)
+    assert entry["had"]["network_calls"] == 10 and entry["agrol"]["network_calls"] == 5
+    assert entry["han_sp"]["network_calls"] == 8
+    assert result["had_vs_agrol"] == pytest.approx(entry["had"]["ms_per_pose"] / entry["agrol"]["ms_per_pose"], rel=1e-6)
+    assert result["had_peak_fraction"] == pytest.approx(entry["had"]["gflops"] / peak, rel=1e-6)
+    # HAD runs both HANs: twice the parameters of HAN-SP alone, and more FLOPs per pose
+    assert entry["had"]["params"] == 2 * entry["han_sp"]["params"]
+    assert entry["had"]["gflop_per_pose"] > entry["han_sp"]["gflop_per_pose"] > 0
+
+
+def test_bench_json_online_training_and_table(quick):
+    result, printed = quick
+    online = result["online"]
+    assert online["threads"] == 1
+    for name in MODELS:
+        for precision in ("fp32", "bf16"):
+            p50, p99 = online[name][precision]["p50_ms"], online[name][precision]["p99_ms"]
+            assert 0 < p50 <= p99
+    t = result["training"]
+    assert t["lightning_step_ms"] > 0 and t["bare_step_ms"] > 0
+    assert t["overhead_ratio"] == pytest.approx(t["lightning_step_ms"] / t["bare_step_ms"], rel=1e-6)
+    assert 0 <= t["data_wait_share"] <= 1
+    for v in result["pmr_pair"].values():
+        assert all(ms > 0 for ms in v.values())
+    assert "skipped" in result["bf16_metrics"]
+    assert "had_vs_agrol" in printed and "| HAD (R=8, 25 % PMR) |" in printed
+
+
+def test_interleaved_rotates_the_order_and_times_every_round():
+    order = []
+    candidates = {name: (lambda name=name: order.append(name)) for name in "abc"}
+    timings = interleaved(candidates, rounds=3, warmup=1)
+    assert order[:3] == list("abc")  # warm-up
+    assert order[3:] == list("abc") + list("bca") + list("cab")
+    assert all(len(t.samples) == 3 and t.median >= 0 for t in timings.values())
+
+
+def test_timing_percentiles():
+    t = Timing([4.0, 1.0, 3.0, 2.0, 5.0])
+    assert t.median == 3.0 and t.percentile(0) == 1.0 and t.percentile(100) == 5.0
+    assert t.percentile(50) == 3.0 and t.percentile(25) == 2.0
+
+
+def test_count_flops_counts_a_linear_and_attention():
+    linear = nn.Linear(8, 4)
+    assert count_flops(lambda: linear(torch.randn(3, 8))) == 2 * 3 * 8 * 4
+    layer = nn.TransformerEncoderLayer(16, 2, 32, batch_first=True).eval()
+    with torch.inference_mode():
+        flops = count_flops(lambda: layer(torch.randn(2, 5, 16)))
+    projections = 2 * 2 * 5 * (4 * 16 * 16 + 2 * 16 * 32)  # q, k, v, out and the FFN
+    assert flops >= projections  # the fused fast path would count 0
+    assert torch.backends.mha.get_fastpath_enabled()  # restored

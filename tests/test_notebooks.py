@@ -1,0 +1,69 @@
+"""Every notebook runs top to bottom on tiny studies made here.
+
+The studies run the real sweep files with ``kind: synthetic`` trials (made-up numbers,
+no model: the training and evaluation trials are tested in test_sweeps.py), so what is
+under test is the notebooks and the table and plot code they call.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import replace
+from pathlib import Path
+
+import nbformat
+import optuna
+import pytest
+from nbclient import NotebookClient
+
+from had_lightning.metrics import METRIC_KEYS
+from had_lightning.sweeps.launch import make_sampler, quiet_optuna
+from had_lightning.sweeps.objective import Objective
+from had_lightning.sweeps.spec import SweepKind, load_spec
+from had_lightning.sweeps.tables import TABLE_SWEEPS
+
+NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
+
+
+@pytest.fixture(scope="module")
+def sources(tmp_path_factory) -> dict[str, str]:
+    """Environment variables pointing each notebook at a tiny study of its own."""
+    quiet_optuna()
+    root = tmp_path_factory.mktemp("notebook_studies")
+    env = {}
+    for table, sweeps in TABLE_SWEEPS.items():
+        for sweep in sweeps:  # a table's sweeps all write into the table's folder
+            spec = replace(load_spec(sweep), kind=SweepKind.synthetic, seconds=0.0, seeds=[0, 1])
+            study = optuna.create_study(sampler=make_sampler(spec))
+            study.optimize(Objective(spec, root / table), n_trials=spec.grid_size())
+        env[f"HAD_{table.upper()}_SOURCE"] = str(root / table)
+    runs = []
+    for seed in (0, 1):  # two run folders of the same methods: Table 1's seeds
+        run = root / f"run{seed}"
+        run.mkdir()
+        metrics = {m: {k: 1.0 + seed + i / 10 for i, k in enumerate(METRIC_KEYS)} for m in ("had", "han_sp", "han_ap")}
+        metrics["GT"] = {k: 0.0 for k in METRIC_KEYS} | {"jitter": 4.0, "upper_jitter": 3.5, "lower_jitter": 4.5}
+        (run / "metrics.json").write_text(json.dumps(metrics))
+        runs.append(str(run))
+    env["HAD_TABLE1_RUNS"] = os.pathsep.join(runs)
+    return env
+
+
+@pytest.mark.parametrize("name", ["table1", "table2", "table3", "table4", "table5"])
+def test_notebook_runs(name, sources, monkeypatch):
+    for key, value in sources.items():
+        monkeypatch.setenv(key, value)
+    notebook = nbformat.read(NOTEBOOKS / f"{name}.ipynb", as_version=4)
+    NotebookClient(notebook, timeout=120, kernel_name="python3",
+                   resources={"metadata": {"path": str(NOTEBOOKS)}}).execute()
+    outputs = [o for cell in notebook.cells if cell.cell_type == "code" for o in cell.outputs]
+    assert not [o for o in outputs if o.output_type == "error"]
+    text = "\n".join(o.get("data", {}).get("text/markdown", "") for o in outputs)
+    assert "ours" in text and "paper" in text and " ± " in text  # two seeds: mean ± std
+    if name != "table1":
+        assert "holds" in text or "does not hold" in text
+    assert any("image/png" in o.get("data", {}) for o in outputs), "no plot"
+    for source in notebook.cells:  # the notebooks call the package; they hold no logic of their own
+        if source.cell_type == "code":
+            assert "def " not in source.source and "class " not in source.source
