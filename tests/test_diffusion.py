@@ -87,12 +87,14 @@ def test_q_sample_statistics():
 
 
 def test_q_sample_per_sample_steps():
-    x0, noise = torch.randn(3, 4, K), torch.randn(3, 4, K)
+    g = torch.Generator().manual_seed(3)
+    x0, noise = torch.randn(3, 4, K, generator=g), torch.randn(3, 4, K, generator=g)
     k = torch.tensor([0, 500, 999])
     xt = SCHEDULE.q_sample(x0, k, noise)
     for i, t in enumerate(k.tolist()):
         abar = float(SCHEDULE.alphas_cumprod[t])
-        assert torch.allclose(xt[i], math.sqrt(abar) * x0[i] + math.sqrt(1 - abar) * noise[i], atol=1e-6)
+        # float32 coefficients against float64 ones: a few ulps on values up to ~4.
+        assert torch.allclose(xt[i], math.sqrt(abar) * x0[i] + math.sqrt(1 - abar) * noise[i], atol=1e-5, rtol=1e-5)
 
 
 def test_posterior_matches_the_papers_sigma():
