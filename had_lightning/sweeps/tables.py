@@ -277,11 +277,13 @@ BUILDERS = {"table2": table2, "table3": table3, "table4": table4, "table5": tabl
 
 def build(name: str, source: str | Path | Iterable[str | Path] | None = None, split: str = "test",
           study_name: str | None = None) -> PaperTable:
-    """``table1`` from run folders; ``table2``..``table5`` from a study or a folder of trials
-    (default: ``runs/sweeps/<sweep>/``)."""
+    """``table1`` from run folders (default: ``runs/*/`` with a metrics.json, else
+    ``pretrained/*/``); ``table2``..``table5`` from a study or a folder of trials (default:
+    ``runs/sweeps/<sweep>/``)."""
     if name == "table1":
-        if source is None:
-            source = [p.parent for p in sorted((REPO_ROOT / "runs").glob("*/metrics.json"))]
+        if source is None:  # this checkout's own runs, else the shipped ones (never both: same weights twice)
+            source = [p.parent for p in sorted((REPO_ROOT / "runs").glob("*/metrics.json"))] or \
+                     [p.parent for p in sorted((REPO_ROOT / "pretrained").glob("*/metrics.json"))]
         runs = [source] if isinstance(source, (str, Path)) else list(source)
         return table1(runs)
     if name not in BUILDERS:
