@@ -3,33 +3,16 @@
 from __future__ import annotations
 
 import os
-from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
 
 import pytest
-import torch
+
+from had_lightning.threads import torch_threads
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 #: Where the CMU data lives unless ``HAD_MOCAP_ROOT`` says otherwise (never inside the repo).
 DEFAULT_MOCAP_ROOT = REPO_ROOT.parent / "shared" / "data" / "mocap"
 BUNDLED_SPLIT = REPO_ROOT / "configs" / "data" / "splits" / "bundled.yaml"
-
-
-@contextmanager
-def torch_threads(count: int) -> Iterator[None]:
-    """Run a block with ``count`` intra-op threads, then restore the previous number.
-
-    Conversion works on many tiny (3, 3) matrices, where threads buy nothing; with two
-    threads on a 2-core machine that is busy with another job (a training run beside the
-    tests) OpenMP's waiting makes ``prepare`` about 10x slower (measured 98 s against 12 s).
-    """
-    previous = torch.get_num_threads()
-    torch.set_num_threads(count)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(previous)
 
 
 @pytest.fixture(scope="session")

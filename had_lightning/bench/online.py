@@ -7,26 +7,16 @@ AvatarPoser runs its own 40-frame causal window once (``AvatarPoser.newest_pose`
 
 from __future__ import annotations
 
-from contextlib import contextmanager
-from typing import Callable, Iterator
+from typing import Callable
 
 import torch
 
 from ..config import ExperimentConfig
 from ..models import AvatarPoser
+from ..threads import torch_threads
 from ..training.module import InferencePrecision, MotionModule
 from .sampling import MODELS, build_modules, random_sparse
 from .timing import Timing, repeated
-
-
-@contextmanager
-def threads(count: int) -> Iterator[None]:
-    previous = torch.get_num_threads()
-    torch.set_num_threads(count)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(previous)
 
 
 def frame_step(module: MotionModule, name: str, precision: InferencePrecision | str) -> Callable[[torch.Tensor], torch.Tensor]:
@@ -56,7 +46,7 @@ def frame_latency(module: MotionModule, name: str, frames: int, precision: Infer
         end = next(position)
         step(stream[end - n : end])
 
-    with threads(num_threads):
+    with torch_threads(num_threads):
         return repeated(next_frame, frames, warmup=1)
 
 

@@ -27,6 +27,7 @@ import numpy as np
 import torch
 
 from ..geometry import MOTION_DIM, matrix_to_rot6d
+from ..threads import torch_threads
 from .motion import MocapError, Motion22
 from .resample import joint_jumps, drop_synthetic_tpose, resample
 from .retarget import SkeletonMapping, detect_mapping, load_mapping, retarget
@@ -181,12 +182,8 @@ def prepare(
     out = Path(out)
     # Conversion is many small tensor ops: one thread is as fast on an idle machine and
     # up to 10x faster on a busy one (measured), so prepare runs single-threaded.
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
+    with torch_threads(1):
         return _prepare(sources, out, split, options, progress)
-    finally:
-        torch.set_num_threads(threads)
 
 
 def _prepare(sources: list[Path], out: Path, split: SplitSpec, options: ReaderOptions, progress: bool) -> PrepareReport:
