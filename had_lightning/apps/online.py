@@ -28,16 +28,17 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from enum import Enum
 from typing import Callable
 
 import numpy as np
 import torch
 
-from ..diffusion import PhasePlan, SamplerConfig, composite_sample
+from ..diffusion import SamplerConfig, composite_sample
 from ..geometry import MOTION_DIM, TRACKERS, Joint, rest_positions
 from .device import NUM_TRACKERS, Calibration, Convention, standing_rotation, to_model_world
+from ..training.module import _x0_denoiser
 from .tracking_io import MIN_QUATERNION_NORM, hold_last_valid, sparse_from_trackers
 
 Predictor = Callable[[torch.Tensor], torch.Tensor]
@@ -60,21 +61,8 @@ class NoiseMode(str, Enum):
 
 def module_sampler(module, name: str) -> tuple[dict[str, Callable], SamplerConfig]:
     """The denoisers and sampler settings ``MotionModule.predictor(name)`` runs (diffusion only)."""
-    from ..models import HANOutput
-
-    def denoiser(net):
-        def call(x_t, t, cond):
-            out = net(x_t, t, cond)
-            return out.final if isinstance(out, HANOutput) else out
-        return call
-
-    sampler = module.cfg.sampler
-    plans = {"had": PhasePlan.had, "pmr_only": PhasePlan.pmr_only, "amr_only": PhasePlan.amr_only}
-    if name in plans:
-        nets = {"ap": denoiser(module.networks["han_ap"]), "sp": denoiser(module.networks["han_sp"])}
-        return nets, replace(sampler, phases=plans[name])
-    return {name: denoiser(module.networks[name])}, replace(sampler, phases=PhasePlan.single,
-                                                            steps=module._single_steps(name, sampler))
+    keys, sampler = module.sampling_plan(name)
+    return {k: _x0_denoiser(module.networks[v]) for k, v in keys.items()}, sampler
 
 
 def sampler_predictor(module, name: str, noise: NoiseMode = NoiseMode.fixed, seed: int | None = None) -> Predictor:

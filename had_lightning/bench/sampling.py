@@ -63,10 +63,7 @@ def network_calls(module: MotionModule, name: str) -> int:
     """Network evaluations per window: 2·Rp + Ra for HAD, R for a HAN alone, 5 for AGRoL."""
     if not module.is_diffusion:
         return 1
-    sampler = module.cfg.sampler
-    if name == "had":
-        return denoiser_calls(sampler)
-    return module._single_steps(name, sampler)
+    return denoiser_calls(module.sampling_plan(name)[1])
 
 
 def parameters(module: MotionModule, name: str) -> int:

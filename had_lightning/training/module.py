@@ -203,13 +203,7 @@ class MotionModule(L.LightningModule):
 
             return predict_direct
 
-        if name in ("had", "pmr_only", "amr_only"):
-            phases = {"had": PhasePlan.had, "pmr_only": PhasePlan.pmr_only, "amr_only": PhasePlan.amr_only}[name]
-            sampler = replace(sampler, phases=phases)
-            keys = {"ap": "han_ap", "sp": "han_sp"}
-        else:
-            sampler = replace(sampler, phases=PhasePlan.single, steps=self._single_steps(name, sampler))
-            keys = {name: name}
+        keys, sampler = self.sampling_plan(name, sampler)
         last_t = int(self.schedule.respace(sampler.steps).timesteps[0])  # the step that returns its x0
         last_t = -1 if precision is InferencePrecision.bf16_all else last_t
         denoisers = {k: _x0_denoiser(net(v), bf16, last_t, self.networks[v]) for k, v in keys.items()}
@@ -223,9 +217,16 @@ class MotionModule(L.LightningModule):
 
         return predict
 
-    def _single_steps(self, name: str, sampler: SamplerConfig) -> int:
-        # AGRoL's own test-time recipe: 5 respaced steps (protocol.md); a HAN alone uses R.
-        return 5 if name == "agrol" else sampler.steps
+    def sampling_plan(self, name: str, sampler: SamplerConfig | None = None) -> tuple[dict[str, str], SamplerConfig]:
+        """What the sampler runs for diffusion method ``name``: {sampler denoiser name:
+        network key} and the sampler settings (HAD's plans use both HANs; a network alone
+        is the single plan, AGRoL with its own 5 test-time steps, protocol.md)."""
+        sampler = sampler or self.cfg.sampler
+        plans = {"had": PhasePlan.had, "pmr_only": PhasePlan.pmr_only, "amr_only": PhasePlan.amr_only}
+        if name in plans:
+            return {"ap": "han_ap", "sp": "han_sp"}, replace(sampler, phases=plans[name])
+        steps = 5 if name == "agrol" else sampler.steps
+        return {name: name}, replace(sampler, phases=PhasePlan.single, steps=steps)
 
 
 def _x0_denoiser(net: Callable, bf16: bool = False, last_t: int = 0, last_net: Callable | None = None):
