@@ -56,7 +56,9 @@ class TrainConfig:
     optim: OptimConfig = field(default_factory=OptimConfig)
     # L_total = L_coarse + L_final (Eq. 16); False trains on L_final alone (Table 2 "w/o IS").
     intermediate_supervision: bool = True
-    max_epochs: int = 6  # measured: 16 epochs took 82 min on 2 cores shared with 3 other jobs (pretrained/had_default)
+    # 16 epochs x 64 steps: the shipped pretrained/had_default. `make fit` on a quiet
+    # 2-core machine: see README "Training" for the measured wall time.
+    max_epochs: int = 16
     max_steps: int = -1
     # bf16-mixed: ~2.5x faster on this AMX CPU (the note on issue 5 gives its metric cost).
     precision: str = "bf16-mixed"

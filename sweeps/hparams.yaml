@@ -1,6 +1,6 @@
 # TPE over HAN's learning rate, width D, IFE depth M and TFP scales S, with median pruning
 # on val MPJPE after each validation of the HAD callback. Trains the HAN pair at the main
-# job's CPU sizes otherwise (~15 min a trial on 2 cores; a pruned trial stops early).
+# job's CPU sizes otherwise, 6 epochs (~4 min a trial on 2 cores; a pruned trial stops early).
 name: hparams
 kind: train
 table: ""
@@ -10,7 +10,7 @@ sampler: tpe
 n_trials: 24
 seeds: [0]
 pruner: {kind: median, n_startup_trials: 4, n_warmup_steps: 1}
-overrides: [trainer.enable_progress_bar=false]
+overrides: [trainer.enable_progress_bar=false, train.max_epochs=6]
 space:
   train.optim.lr: {low: 1.0e-4, high: 3.0e-3, log: true}
   han.latent_dim: {choices: [96, 128, 192, 256]}

@@ -1,5 +1,6 @@
 # Table 2: HAN's components (LSM, IFE, TFP, HMR; SP/AP heads) and intermediate supervision.
-# One HAN per trial at the main job's CPU sizes (config.py), three training seeds per row.
+# One HAN per trial at the main job's CPU sizes (config.py), three training seeds per row,
+# each 6 epochs (384 steps; `make fit`'s pair has 16): 27 trainings of ~2.5 min on 2 cores.
 # The rows are models/han.py's table2_variants() (tests/test_sweeps.py checks they agree);
 # "w/o IS" trains on L_final alone (Eq. 16). The objective is val MPJPE at the best
 # checkpoint; the table reads the test split.
@@ -10,7 +11,7 @@ metric: mpjpe
 direction: minimize
 sampler: grid
 seeds: [0, 1, 2]
-overrides: [trainer.enable_progress_bar=false]
+overrides: [trainer.enable_progress_bar=false, train.max_epochs=6]
 space:
   row:
     lsm: [method=han_sp, han.head=sp, han.ife=false, han.tfp=false, han.hmr=false]

@@ -5,7 +5,7 @@
 #   athletic   daz/martial, asfamc 01 playground, 11 kick  (10.2 min)
 #   locomotion asfamc 02 walks/runs, max 131 stylised walks (2.2 min)
 # Each fold has its own cache (prepared on first use, ~45 s). CPU sizes: HAD as `make fit`,
-# AGRoL with config.py's CPU width (256 x 6) and the main job's batch.
+# AGRoL with config.py's CPU width (256 x 6) and the main job's batch; 6 epochs a trial.
 name: table5_cross_dataset
 kind: train
 table: table5
@@ -13,7 +13,7 @@ metric: mpjpe
 direction: minimize
 sampler: grid
 seeds: [0, 1, 2]
-overrides: [trainer.enable_progress_bar=false]
+overrides: [trainer.enable_progress_bar=false, train.max_epochs=6]
 space:
   method:
     had: [method=had]

@@ -206,6 +206,8 @@ def test_avatarposer_is_causal_over_its_window():
     # front padding: the first frame's window is that frame repeated
     first_only = model(c[:, :1].expand(B, window, SPARSE_DIM).contiguous())
     assert torch.allclose(first_only[:, -1], base[:, 0], atol=1e-5)
+    # training's newest-K frames are the same poses as the full sequence's last K
+    assert torch.allclose(model(c, last=3), base[:, -3:], atol=1e-5)
 
 
 def test_paper_size_parameter_counts():

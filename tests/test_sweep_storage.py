@@ -206,3 +206,21 @@ def test_journal_fail_running_retries_a_dead_workers_trial(tmp_path):
     assert state.left == 0
     assert study.trials[0].state is TrialState.FAIL and study.trials[-1].state is TrialState.COMPLETE
     assert study.trials[-1].system_attrs["failed_trial"] == 0
+
+
+def test_only_narrows_a_grid_sweep_for_its_workers_too(tmp_path):
+    from had_lightning.sweeps.spec import SpecError
+
+    spec = load_spec(synthetic_sweep(tmp_path, seeds=(1, 2, 3)))
+    part = spec.narrowed(["sampler.phases=had,amr_only", "seed=2"])
+    assert part.grid() == {"sampler.phases": ["had", "amr_only"], "seed": [2]} and part.grid_size() == 2
+    assert part.name == "synthetic.only-sampler.phases=had+amr_only-seed=2" and spec.grid_size() == 9
+    for bad in (["fold=dance"], ["seed=7"], ["sampler.phases"]):
+        with pytest.raises(SpecError, match="--only"):
+            spec.narrowed(bad)
+    # two worker processes re-read the file: each must narrow it the same way
+    quiet_optuna()
+    study, state = launch(part, f"sqlite:///{tmp_path / 's.db'}", workers=2, root=tmp_path / "runs")
+    assert state.left == 0 and study.study_name == part.name
+    done = {(t.params["sampler.phases"], t.params["seed"]) for t in study.trials if t.state is TrialState.COMPLETE}
+    assert done == {("had", 2), ("amr_only", 2)}

@@ -21,7 +21,7 @@ from had_lightning.cli import main as cli_main
 from had_lightning.config import ConfigError, load_config
 from had_lightning.data.splits import load_split
 from had_lightning.models.han import table2_variants
-from had_lightning.sweeps import claims, tables
+from had_lightning.sweeps import claims, paper, tables
 from had_lightning.sweeps.launch import launch, make_pruner, quiet_optuna
 from had_lightning.sweeps.objective import Objective
 from had_lightning.sweeps.spec import SWEEP_DIR, SpecError, load_spec, parse_spec, run_slug
@@ -310,6 +310,25 @@ def test_table1_from_run_folders(had_checkpoint):
     table = tables.build("table1", [run])
     assert table.row("had").n == 1 and table.row("agrol").n == 0 and table.row("GT").ours["jitter"] is not None
     assert table.row("LoBSTr").paper["mpjpe"] == 9.02
+
+
+def test_table1_relative_claims_are_the_papers_arithmetic(tmp_path):
+    # The paper's own Table 1 as our runs' metrics.json: the relative lines must then be the
+    # paper's Sec. 4.4 numbers (-18.3 % MPJPE from the table; excess jitter -81.29 %).
+    runs = []
+    for method in ("had", "agrol", "GT"):
+        folder = tmp_path / method
+        folder.mkdir()
+        values = {k: v for k, v in paper.TABLE1[method].items() if v is not None}
+        (folder / "metrics.json").write_text(json.dumps({method: values}))
+        runs.append(folder)
+    table = tables.build("table1", runs)
+    mpjpe_line, jitter_line = claims.relative_to(table)
+    assert "ours -18.3 %" in mpjpe_line and "Table 1 -18.3 %" in mpjpe_line
+    assert "ours -81.3 %" in jitter_line and "Sec. 4.4: -81.29 %" in jitter_line
+    found = {(c.lower, c.higher, c.metric): c for c in claims.table1_claims(table)}
+    assert found[("had", "agrol", "mpjpe")].holds and found[("had", "agrol", "jitter")].holds
+    assert found[("had", "avatarposer", "mpjpe")].holds is None  # no AvatarPoser run: not measured
 
 
 def test_sweep_command_takes_overrides_before_and_after_its_options():

@@ -27,6 +27,10 @@ class AvatarPoserConfig:
     dropout: float = 0.1  # PyTorch's default, which AvatarPoser keeps
     window: int = 40  # causal window: a frame and its 39 predecessors
     head_hidden: int = 256  # hidden width of both heads (Linear -> ReLU -> Linear)
+    # Training supervises the newest `train_frames` frames of each crop, each from its own
+    # full past window inside the crop (AvatarPoser trains on a window's newest frame). All
+    # N frames at once is B*N windows: 64 x 196 of them took > 24 GB.
+    train_frames: int = 16
 
 
 class AvatarPoser(nn.Module):
@@ -47,12 +51,16 @@ class AvatarPoser(nn.Module):
         self.global_head = nn.Sequential(nn.Linear(d, h), nn.ReLU(), nn.Linear(h, ROT6D_DIM))  # root 6D
         self.local_head = nn.Sequential(nn.Linear(d, h), nn.ReLU(), nn.Linear(h, cfg.motion_dim - ROT6D_DIM))
 
-    def forward(self, cond: Tensor) -> Tensor:
+    def forward(self, cond: Tensor, last: int | None = None) -> Tensor:
+        """cond (B, N, 54) -> (B, N, 132); with ``last = K``, only the newest K frames: (B, K, 132)."""
         b, n, c = cond.shape
         w = self.config.window
         padded = torch.cat([cond[:, :1].expand(b, w - 1, c), cond], dim=1)  # (B, N+w-1, C)
         windows = padded.unfold(1, w, 1).transpose(-1, -2)  # (B, N, w, C), frame i = rows i..i+w-1
-        return self.newest_pose(windows.reshape(b * n, w, c)).reshape(b, n, -1)  # (B, N, 132)
+        if last is not None:
+            windows = windows[:, -last:]  # (B, K, w, C)
+        k = windows.shape[1]
+        return self.newest_pose(windows.reshape(b * k, w, c)).reshape(b, k, -1)
 
     def newest_pose(self, windows: Tensor) -> Tensor:
         """windows (B, w, C), oldest frame first -> (B, 132): the pose of each window's newest

@@ -64,6 +64,47 @@ def _beats(text: str, lower: str, higher: str, metrics: tuple[str, ...]) -> list
     return [Claim(text, lower, higher, m) for m in metrics]
 
 
+def table1_claims(table: PaperTable) -> list[Claim]:
+    baselines = ("agrol", "agrol_mlp", "avatarposer")
+    return check(table, [
+        *[c for b in baselines for c in _beats(f"HAD beats {paper.DISPLAY.get(b, b)}", "had", b, ("mpjpe", "jitter"))],
+        Claim("HAN-AP is more accurate than HAN-SP", "han_ap", "han_sp", "mpjpe"),
+        Claim("HAN-SP is smoother than HAN-AP", "han_sp", "han_ap", "jitter"),
+        Claim("HAD is more accurate than HAN-SP", "had", "han_sp", "mpjpe"),
+        Claim("HAD is smoother than HAN-AP", "had", "han_ap", "jitter"),
+    ])
+
+
+def relative_to(table: PaperTable, method: str = "had", baseline: str = "agrol") -> list[str]:
+    """The paper's relative claims (Sec. 4.4): HAD's MPJPE change against AGRoL's, and its
+    change in *excess* jitter, i.e. jitter above the ground truth's own (J - J_GT)."""
+    a, b, gt = table.row(method), table.row(baseline), table.row("GT")
+    if a is None or b is None or gt is None:
+        return []
+
+    def changes(values) -> tuple[float, float] | None:
+        (pa, pb, jg, ja, jb) = values
+        if None in (pa, pb, jg, ja, jb) or pb == 0 or jb == jg:
+            return None
+        return 100 * (pa - pb) / pb, 100 * ((ja - jg) - (jb - jg)) / (jb - jg)
+
+    def mean(row, m):
+        stat = row.ours.get(m)
+        return None if stat is None else stat.mean
+
+    ours = changes([mean(a, "mpjpe"), mean(b, "mpjpe"), mean(gt, "jitter"), mean(a, "jitter"), mean(b, "jitter")])
+    theirs = changes([a.paper.get("mpjpe"), b.paper.get("mpjpe"), gt.paper.get("jitter"),
+                      a.paper.get("jitter"), b.paper.get("jitter")])
+    lines = []
+    for i, what in enumerate(("MPJPE", "excess jitter (J - J_GT)")):
+        o = f"{ours[i]:+.1f} %" if ours else "–"
+        t = f"{theirs[i]:+.1f} %" if theirs else "–"
+        text = paper.TABLE1_TEXT_CHANGES.get(what) if (method, baseline) == ("had", "agrol") else None
+        t += f" (Sec. 4.4: {text:+.2f} %)" if text is not None else ""
+        lines.append(f"{a.label} vs {b.label}, {what}: ours {o}, paper's Table 1 {t}")
+    return lines
+
+
 def table2_claims(table: PaperTable) -> list[Claim]:
     return check(table, [
         Claim("IFE improves MPJPE over LSM", "lsm_ife", "lsm", "mpjpe"),
@@ -105,10 +146,13 @@ def table5_claims(table: PaperTable) -> list[Claim]:
                          for f in folds for m in ("mpjpe", "mpjve", "jitter")])
 
 
-CLAIMS = {"table2": table2_claims, "table3": table3_claims, "table4": table4_claims, "table5": table5_claims}
+CLAIMS = {"table1": table1_claims, "table2": table2_claims, "table3": table3_claims, "table4": table4_claims, "table5": table5_claims}
 
 
 def claims_markdown(table: PaperTable) -> str:
     if table.name not in CLAIMS:
         return ""
-    return "\n".join(f"- {c.line()}" for c in CLAIMS[table.name](table))
+    lines = [c.line() for c in CLAIMS[table.name](table)]
+    if table.name == "table1":
+        lines += relative_to(table)
+    return "\n".join(f"- {line}" for line in lines)

@@ -11,7 +11,7 @@ def _sweep(args: argparse.Namespace) -> int:
     from .spec import SpecError, load_spec
 
     try:
-        spec = load_spec(args.file)
+        spec = load_spec(args.file).narrowed(args.only)
     except SpecError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -97,6 +97,9 @@ def register(commands) -> None:
                                                      "(RDB storages; default 30)")
     sweep.add_argument("--fail-running", action="store_true",
                        help="first fail and retry every RUNNING trial (journal storage, all workers dead)")
+    sweep.add_argument("--only", action="append", default=[], metavar="AXIS=CHOICE[,...]",
+                       help="run part of a grid sweep (repeatable), e.g. --only fold=locomotion --only seed=0; "
+                            "its study is NAME.only-...")
     sweep.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     sweep.add_argument("overrides", nargs="*", help="extra key=value overrides for every trial")
     sweep.set_defaults(func=_sweep)

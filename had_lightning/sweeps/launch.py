@@ -204,6 +204,8 @@ def worker_command(spec: SweepSpec, url: str, study_name: str, extra: list[str],
                    heartbeat: int, root: Path) -> list[str]:
     cmd = [sys.executable, "-m", "had_lightning", "sweep", spec.source, "--storage", url, "--study-name",
            study_name, "--heartbeat", str(heartbeat), "--root", str(Path(root).resolve()), "--worker"]
+    for item in spec.only:  # the worker narrows the file's grid as this process did
+        cmd += ["--only", item]
     if n_trials is not None:
         cmd += ["--n-trials", str(n_trials)]
     return cmd + list(extra)

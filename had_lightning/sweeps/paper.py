@@ -40,6 +40,9 @@ TABLE1: dict[str, dict[str, float | None]] = {
     "GT": _row(0, 0, 0, 0, 0, 0, 0, 4.00, 3.65, 4.52),
 }
 #: How the paper names each method.
+#: Sec. 4.4's own wording of HAD against AGRoL (%): MPJPE, and jitter in excess of GT's.
+TABLE1_TEXT_CHANGES = {"MPJPE": -18.87, "excess jitter (J - J_GT)": -81.29}
+
 DISPLAY = {"avatarposer": "AvatarPoser", "agrol_mlp": "AGRoL-MLP", "agrol": "AGRoL", "han_sp": "HAN-SP",
            "han_ap": "HAN-AP", "had": "HAD", "pmr_only": "PMR", "amr_only": "AMR", "GT": "GT"}
 

@@ -29,7 +29,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from enum import Enum
 from pathlib import Path
 from typing import Any
@@ -110,6 +110,7 @@ class SweepSpec:
     seconds: float = 0.0  # synthetic: how long a trial pretends to work
     description: str = ""
     source: str = ""  # the file it came from
+    only: list[str] = field(default_factory=list)  # the --only items that narrowed it (see narrowed)
 
     # ---- the search space ----------------------------------------------------------
     @property
@@ -156,6 +157,34 @@ class SweepSpec:
                 named = isinstance(axis, dict) and self.sampler is SamplerKind.grid
                 parts.append(str(params[key]) if named else f"{key}={params[key]}")
         return ",".join(parts) or "default"
+
+    def narrowed(self, only: list[str]) -> SweepSpec:
+        """A grid sweep cut down to some choices of its axes (``sweep --only``): each item is
+        ``AXIS=CHOICE[,CHOICE...]``, ``seed`` included, e.g. ``["fold=locomotion", "seed=0,1"]``.
+        Its study is another one (``NAME.only-...``): a grid study keeps the grid it began with."""
+        if not only:
+            return self
+        if self.sampler is not SamplerKind.grid:
+            raise SpecError(f"{self.name}: --only narrows a grid sweep; this one is {self.sampler.value}")
+        space, seeds = dict(self.space), list(self.seeds)
+        for item in only:
+            axis, sep, choices = item.partition("=")
+            picked = [c for c in choices.split(",") if c]
+            known = [str(s) for s in seeds] if axis == SEED_PARAM else [str(c) for c in space.get(axis, [])]
+            if not sep or not picked or (axis != SEED_PARAM and axis not in space):
+                raise SpecError(f"{self.name}: --only {item!r}: want AXIS=CHOICE[,...] with AXIS one of "
+                                f"{[*space, SEED_PARAM]}")
+            unknown = [c for c in picked if c not in known]
+            if unknown:
+                raise SpecError(f"{self.name}: --only {axis}: no choice(s) {unknown} (known: {known})")
+            if axis == SEED_PARAM:
+                seeds = [s for s in seeds if str(s) in picked]
+            elif isinstance(space[axis], dict):
+                space[axis] = {label: opts for label, opts in space[axis].items() if label in picked}
+            else:
+                space[axis] = [v for v in space[axis] if str(v) in picked]
+        suffix = "-".join(item.replace(",", "+") for item in only)
+        return replace(self, name=f"{self.name}.only-{suffix}", space=space, seeds=seeds, only=self.only + list(only))
 
     def to_dict(self) -> dict:
         data = asdict(self)

@@ -144,11 +144,13 @@ class MotionModule(L.LightningModule):
 
     def _regression_losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         (name, net), = self.networks.items()
-        pred = net(batch["sparse"])  # (B, N, 132), real 6D (no normalisation: AGRoL-MLP, AvatarPoser)
         if self.method is Method.agrol_mlp:
+            pred = net(batch["sparse"])  # (B, N, 132), real 6D (no normalisation: AGRoL-MLP, AvatarPoser)
             return {name: per_joint_l2(pred, batch["motion"])}
-        positions = self._positions(pred, batch["positions"])
-        return {name: avatarposer_loss(pred, batch["motion"], positions, batch["positions"])}
+        k = min(self.cfg.avatarposer.train_frames, batch["sparse"].shape[1])
+        pred = net(batch["sparse"], last=k)  # (B, K, 132): the crop's newest K frames
+        motion, gt_positions = batch["motion"][:, -k:], batch["positions"][:, -k:]
+        return {name: avatarposer_loss(pred, motion, self._positions(pred, gt_positions), gt_positions)}
 
     def _positions(self, rot6d: torch.Tensor, gt_positions: torch.Tensor) -> torch.Tensor:
         """FK of predicted 6D (B, N, 132) through the skeleton, root placed at the true root."""
