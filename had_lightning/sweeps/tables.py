@@ -186,8 +186,9 @@ def table1(run_dirs: Iterable[str | Path], split_note: str = "") -> PaperTable:
         for method, values in json.loads(path.read_text()).items():
             by_method.setdefault(method, []).append(values)
     rows = []
-    for key, theirs in paper.TABLE1.items():
-        # (the GT row: zero errors and the ground truth's own jitters, what every method's is read against)
+    # (the GT row: zero errors and the ground truth's own jitters, what every method's is read
+    # against; the mean-pose row, ours only: what a model must beat to have learnt anything)
+    for key, theirs in [*paper.TABLE1.items(), ("mean pose", {})]:
         ours = {m: Stat.of(v.get(m) for v in by_method.get(key, [])) for m in paper.TABLE1_COLUMNS}
         rows.append(Row(key, paper.DISPLAY.get(key, key), ours=ours, paper=dict(theirs)))
     notes = ["paper: AMASS protocol 1; ours: " + (split_note or "the bundled CMU data's test split")]
