@@ -28,9 +28,11 @@ class AvatarPoserConfig:
     window: int = 40  # causal window: a frame and its 39 predecessors
     head_hidden: int = 256  # hidden width of both heads (Linear -> ReLU -> Linear)
     # Training supervises the newest `train_frames` frames of each crop, each from its own
-    # full past window inside the crop (AvatarPoser trains on a window's newest frame). All
-    # N frames at once is B*N windows: 64 x 196 of them took > 24 GB.
-    train_frames: int = 16
+    # full past window inside the crop (AvatarPoser trains on a window's newest frame):
+    # B x train_frames windows a step, 64 crops x 4 = AvatarPoser's batch of 256 windows at
+    # the main job's batch. All N frames at once is B*N windows: 64 x 196 took > 24 GB, and
+    # 64 x 16 took ~6 min an epoch on 2 cores.
+    train_frames: int = 4
 
 
 class AvatarPoser(nn.Module):
