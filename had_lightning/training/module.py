@@ -7,10 +7,12 @@ composite sampler).
 
 Why one run trains the HAN pair: HAD does not retrain anything (Sec. 3.4): it samples
 two independently trained HANs. Training both in one LightningModule, on the same
-batches, with one Adam over the union of their (disjoint) parameters is exactly two
-independent trainings (Adam is per-parameter and the summed loss has block-diagonal
-gradients), at the price of one data pipeline, and it gives the validation callback
-both networks at every epoch. ``method=han_sp`` etc. train one network.
+batches, with one Adam over the union of their (disjoint) parameters is two independent
+trainings (Adam is per-parameter and the summed loss has block-diagonal gradients) but
+for one coupling: ``train.optim.grad_clip`` clips the gradient norm of both networks
+together, so a step where the pair's norm exceeds it is scaled down for both. It costs
+one data pipeline and gives the validation callback both networks at every epoch.
+``method=han_sp`` etc. train one network.
 """
 
 from __future__ import annotations
