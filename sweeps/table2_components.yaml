@@ -1,6 +1,7 @@
 # Table 2: HAN's components (LSM, IFE, TFP, HMR; SP/AP heads) and intermediate supervision.
 # One HAN per trial at the main job's CPU sizes (config.py), three training seeds per row,
-# each 6 epochs (384 steps; `make fit`'s pair has 16): 27 trainings of ~2.5 min on 2 cores.
+# each 6 epochs (384 steps; `make fit`'s pair has 16): 27 trainings, 32 min with --workers 2
+# on 2 cores (measured 2026-12-14; RESULTS.md).
 # The rows are models/han.py's table2_variants() (tests/test_sweeps.py checks they agree);
 # "w/o IS" trains on L_final alone (Eq. 16). The objective is val MPJPE at the best
 # checkpoint; the table reads the test split.

@@ -6,6 +6,7 @@
 #   locomotion asfamc 02 walks/runs, max 131 stylised walks (2.2 min)
 # Each fold has its own cache (prepared on first use, ~45 s). CPU sizes: HAD as `make fit`,
 # AGRoL with config.py's CPU width (256 x 6) and the main job's batch; 6 epochs a trial.
+# One fold (6 trials) took 15.8 min with --workers 2 on 2 cores (locomotion, RESULTS.md).
 name: table5_cross_dataset
 kind: train
 table: table5
