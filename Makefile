@@ -9,14 +9,16 @@ DATA ?= ../shared/data/mocap
 export WANDB_MODE ?= offline
 export WANDB_SILENT ?= true
 
-.PHONY: env fit test data clean
+.PHONY: env fit test data notebooks clean
 
-$(STAMP): requirements/lock.txt pyproject.toml
+LOCKS := requirements/runtime.lock requirements/dev.lock
+
+$(STAMP): $(LOCKS) pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	# One pip call with the full pinned set (torch==2.13.0 included) so that pip never
-	# resolves torch on its own and pulls a CUDA build.
-	$(PY) -m pip install -q -r requirements/lock.txt
+	# One pip call with both pinned sets (CPU torch==2.13.0 in runtime.lock) so that pip
+	# never resolves torch on its own and pulls a CUDA build.
+	$(PY) -m pip install -q $(addprefix -r ,$(LOCKS))
 	$(PY) -m pip install -q --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
@@ -30,6 +32,10 @@ fit: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+# Re-run the table notebooks in place on results/ (their saved outputs are what GitHub shows).
+notebooks: $(STAMP)
+	$(PY) -m had_lightning.sweeps.notebooks
 
 clean:
 	rm -rf $(VENV) cache runs

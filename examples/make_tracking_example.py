@@ -1,6 +1,6 @@
 """Regenerate ``tracking_salsa.csv``: 6 s of the three trackers of a test-split take.
 
-    python examples/make_tracking_example.py [--checkpoint runs/had/checkpoints/best.ckpt]
+    python examples/make_tracking_example.py [--model had_default | RUN | CKPT]
 
 The trackers are measured on the model's skeleton, as ``reconstruct --from-mocap`` does,
 and written in the ``amass`` convention (Z-up, right-handed), 60 fps.
@@ -11,9 +11,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
-import torch
-
+import had_lightning
 from had_lightning.apps.reconstruct import tracking_from_mocap
 from had_lightning.apps.tracking_io import write_tracking
 
@@ -25,15 +23,11 @@ START_S, SECONDS = 10.0, 6.0
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--take", default=str(TAKE))
-    parser.add_argument("--checkpoint", help="whose skeleton to measure on (default: the bundled cache's)")
+    parser.add_argument("--model", default="had_default",
+                        help="whose skeleton to measure on: a name under pretrained/, a run folder or a .ckpt")
     parser.add_argument("--out", default=str(HERE / "tracking_salsa.csv"))
     args = parser.parse_args()
-    if args.checkpoint:
-        from had_lightning.apps.reconstruct import load_trained
-
-        offsets = load_trained(ckpt=args.checkpoint).offsets.double()
-    else:
-        offsets = torch.from_numpy(np.load(HERE.parent / "cache" / "bundled" / "skeleton.npz")["offsets"]).double()
+    offsets = had_lightning.load_pretrained(args.model).offsets.double()
     tracking, _ = tracking_from_mocap(args.take, offsets)
     first, count = int(START_S * tracking.fps), int(SECONDS * tracking.fps) + 1
     part = slice(first, first + count)

@@ -21,20 +21,46 @@ COMMAND_MODULES = (
 
 
 def _data_prepare(args: argparse.Namespace) -> int:
-    from .data.cache import ReaderOptions, format_summary, load_manifest, prepare
+    """``data prepare``: exit 0, 1 when nothing (or, with --strict, not everything) converted,
+    2 with one ``error:`` line for an input that stops it before any conversion."""
+    import math
+
+    from .data.cache import ReaderOptions, SourceError, format_summary, load_manifest, prepare
     from .data.datamodule import DataConfig
-    from .data.splits import load_split
+    from .data.motion import MocapError
+    from .data.splits import SIDES, SplitSpec, load_split
+    from .data.units import check_unit
 
     defaults = DataConfig()
-    sources = [Path(s) for s in (args.source or defaults.sources)]
+    raw_sources = args.source if args.source is not None else defaults.sources
+    sources = [Path(s) for s in raw_sources]
     out = Path(args.out or defaults.cache_dir)
-    report = prepare(
-        sources, out, load_split(args.split or defaults.split),
-        ReaderOptions(fps=args.fps, smplh_model=args.smplh, mappings=args.mapping or []),
-        progress=not args.quiet,
-    )
+    try:
+        if any(not str(s).strip() for s in raw_sources):
+            raise ValueError("--source: an empty path was given; pass --source FOLDER_OR_ZIP")
+        check_unit(args.unit)
+        if args.fps is not None and not (math.isfinite(args.fps) and args.fps > 0):
+            raise ValueError(f"--fps: must be a positive number of frames per second, not {args.fps:g}")
+        if args.workers < 1:
+            raise ValueError(f"--workers: must be >= 1, not {args.workers}")
+        if args.all_split and args.split:
+            raise ValueError("--all-split and --split: give one of them")
+        if args.all_split:
+            if args.all_split not in SIDES:
+                raise ValueError(f"--all-split: must be one of {', '.join(SIDES)}, not {args.all_split!r}")
+            split = SplitSpec(default=args.all_split, name=f"all-{args.all_split}")
+        else:
+            split = load_split(args.split or defaults.split)
+        options = ReaderOptions(fps=args.fps, smplh_model=args.smplh, mappings=args.mapping or [], unit=args.unit)
+        report = prepare(sources, out, split, options, progress=not args.quiet, workers=args.workers)
+    except (SourceError, MocapError, ValueError, OSError) as err:
+        message = str(err) if not isinstance(err, OSError) or not err.filename else f"{err.filename}: {err.strerror}"
+        print(f"error: {message}", file=sys.stderr)
+        return 2
     print(f"converted {report.converted}, reused {report.reused}, failed {len(report.failed)} -> {out}")
     print(format_summary(load_manifest(out)))
+    for note in report.notes:
+        print(f"warning: {note}", file=sys.stderr)
     if report.failed:
         print("skipped files:", file=sys.stderr)
         for entry in report.failed:
@@ -54,12 +80,29 @@ def _data_info(args: argparse.Namespace) -> int:
     cache = Path(args.cache or DataConfig().cache_dir)
     try:
         manifest = load_manifest(cache)
+        summary = format_summary(manifest)
     except FileNotFoundError as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
+    except (ValueError, KeyError, TypeError) as err:
+        print(f"error: {cache / 'manifest.json'}: not a readable manifest ({err})" if not isinstance(err, ValueError)
+              else f"error: {err}", file=sys.stderr)
+        return 2
     print(f"{cache} (split {manifest.get('split', '?')})")
-    print(format_summary(manifest))
+    print(summary)
     return 0
+
+
+def _threads(args: argparse.Namespace) -> str | None:
+    """Apply ``--threads N``; an error line if N is not a positive count."""
+    if args.threads is None:
+        return None
+    if args.threads < 1:
+        return f"--threads {args.threads}: need a positive number of threads"
+    import torch
+
+    torch.set_num_threads(args.threads)
+    return None
 
 
 def _fit(args: argparse.Namespace) -> int:
@@ -70,27 +113,35 @@ def _fit(args: argparse.Namespace) -> int:
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    if (bad := _threads(args)) is not None:
+        print(f"error: {bad}", file=sys.stderr)
+        return 2
     from .training.run import fit
 
     try:
         fit(cfg)
-    except ConfigError as err:
+    except (ConfigError, FileNotFoundError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     return 0
 
 
 def _test(args: argparse.Namespace) -> int:
+    if (bad := _threads(args)) is not None:
+        print(f"error: {bad}", file=sys.stderr)
+        return 2
     from .config import ConfigError
     from .training.run import find_checkpoint, test
 
     try:
         ckpt = Path(args.ckpt) if args.ckpt else find_checkpoint(args.run)
-        test(ckpt, cache_dir=args.cache, split=args.split, out_dir=args.out or args.run,
-             methods=args.method or None, overrides=args.overrides)
+        test(ckpt, cache_dir=args.cache, split=args.split, out_dir=args.out, methods=args.method or None,
+             overrides=args.overrides, progress=not args.quiet)
     except (ConfigError, FileNotFoundError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    if not args.out:
+        print("(not written: pass --out FOLDER to save metrics.json and metrics.md)", file=sys.stderr)
     return 0
 
 
@@ -110,31 +161,41 @@ def build_parser() -> argparse.ArgumentParser:
     data = commands.add_parser("data", help="prepare and inspect the motion cache")
     data_commands = data.add_subparsers(dest="data_command", required=True)
     prep = data_commands.add_parser("prepare", help="convert motion files into the cache")
-    prep.add_argument("--source", action="append", help="folder of BVH/AMC/AMASS files (repeatable; default: bundled CMU data)")
-    prep.add_argument("--out", help="cache folder (default: cache/bundled)")
-    prep.add_argument("--split", help="split file (default: configs/data/splits/bundled.yaml)")
+    prep.add_argument("--source", action="append",
+                      help="folder or .zip of BVH/AMC/AMASS files (repeatable; default: the mocap root, CMU + bandai2)")
+    prep.add_argument("--out", help="cache folder (default: cache/cmu_bandai2)")
+    prep.add_argument("--split", help="split file (default: configs/data/splits/cmu_bandai2.yaml)")
+    prep.add_argument("--all-split", metavar="SIDE", help="put every take on one side (train, val or test) instead of a split file")
     prep.add_argument("--smplh", help="SMPL-H model .npz, needed for AMASS files")
     prep.add_argument("--fps", type=float, help="override every file's frame rate")
+    prep.add_argument("--unit", default="auto", metavar="UNIT",
+                      help="BVH length unit: auto (default: a mapping's unit, else judged from the posed body), m, cm, mm, in, cmu")
     prep.add_argument("--mapping", action="append", help="YAML skeleton mapping for another skeleton (repeatable)")
+    prep.add_argument("--workers", type=int, default=1, help="conversion processes (at most 2; default 1)")
     prep.add_argument("--strict", action="store_true", help="exit non-zero if any file failed")
     prep.add_argument("--quiet", action="store_true", help="no progress bar")
     prep.set_defaults(func=_data_prepare)
     info = data_commands.add_parser("info", help="print the cache's summary")
-    info.add_argument("--cache", help="cache folder (default: cache/bundled)")
+    info.add_argument("--cache", help="cache folder (default: cache/cmu_bandai2)")
     info.set_defaults(func=_data_info)
 
     fit = commands.add_parser("fit", help="train (default: the HAN-SP/HAN-AP pair on the bundled data)")
     fit.add_argument("-c", "--config", action="append", help="YAML config file (repeatable, later wins)")
     fit.add_argument("overrides", nargs="*", help="key=value overrides, e.g. train.max_epochs=5 experiment=paper")
+    fit.add_argument("--threads", type=int, help="torch intra-op threads (default: torch's choice)")
     fit.set_defaults(func=_fit)
 
     test = commands.add_parser("test", help="protocol evaluation of a trained run on the test split")
     where = test.add_mutually_exclusive_group(required=True)
     where.add_argument("--run", help="run folder (uses checkpoints/best.ckpt)")
     where.add_argument("--ckpt", help="checkpoint file")
-    test.add_argument("--cache", help="prepared dataset folder (default: the run's)")
+    test.add_argument("--cache", help="prepared dataset folder, any (default: the run's); the run's own skeleton "
+                      "and normalisation are used")
     test.add_argument("--split", default="test", help="split to evaluate (default: test)")
-    test.add_argument("--out", help="where metrics.json/metrics.md go (default: the run folder)")
+    test.add_argument("--out", help="write metrics.json/metrics.md into this folder (default: print only; "
+                      "a shipped run's tables are only replaced on purpose)")
+    test.add_argument("--quiet", action="store_true", help="no per-take progress bar")
+    test.add_argument("--threads", type=int, help="torch intra-op threads (default: torch's choice)")
     test.add_argument("--method", action="append", help="only these methods (default: all the run has)")
     test.add_argument("overrides", nargs="*", help="sampler.*/eval.* key=value overrides, e.g. sampler.steps=5")
     test.set_defaults(func=_test)

@@ -2,12 +2,23 @@
 
 ``load_config(files, overrides)`` builds it: dataclass defaults (the CPU-sized main
 job), then each YAML file, then ``key=value`` overrides; ``experiment=NAME`` loads
-``configs/experiment/NAME.yaml`` first. A misspelt key or a wrong type stops with one
-line (``ConfigError``). Each part's config lives beside the code it configures.
+``configs/experiment/NAME.yaml`` first. A misspelt key, a wrong type or a value out of
+range stops with one line (``ConfigError``). Each part's config lives beside the code it
+configures.
+
+Paths (``PATH_KEYS``) are absolute in memory. A relative path in a file or an override is
+relative to the project root (wherever the command runs from). What runs store (a run's
+``config.yaml``, a checkpoint's hyper-parameters, see ``to_container``) is portable: paths
+under the project are stored relative to it, paths under the motion-capture root as
+``${mocap:}/...`` (``$HAD_MOCAP_ROOT``, default ``../shared/data/mocap`` beside the
+project), and reading a stored config (``from_container``) resolves them against this
+checkout. Absolute paths of another checkout or machine (older checkpoints) are mapped
+into this one (``localize``), never used as they are.
 """
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -16,9 +27,10 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from .data.datamodule import REPO_ROOT, DataConfig
+from .data.datamodule import REPO_ROOT, DataConfig, default_mocap_root
 from .diffusion import SamplerConfig, ScheduleConfig
 from .models import AGRoLConfig, AvatarPoserConfig, HANConfig
+from .training.losses import DiffusionLoss
 
 EXPERIMENT_DIR = REPO_ROOT / "configs" / "experiment"
 
@@ -48,7 +60,12 @@ class OptimConfig:
     # once after 225k steps; AvatarPoser: halve every 60k.
     decay_every: int = 0
     decay_factor: float = 1.0
+    # Gradient-norm clip (0: none). AGRoL's official recipe has none (configs/experiment/agrol.yaml).
     grad_clip: float = 1.0
+    # Clip each network's gradient norm on its own (True), so the HAN pair trains as two
+    # independent networks, as in the paper; False clips the pair's joint norm (what this
+    # project did before: each network's step then depends on the other's gradients).
+    clip_per_network: bool = True
 
 
 @dataclass
@@ -56,6 +73,9 @@ class TrainConfig:
     optim: OptimConfig = field(default_factory=OptimConfig)
     # L_total = L_coarse + L_final (Eq. 16); False trains on L_final alone (Table 2 "w/o IS").
     intermediate_supervision: bool = True
+    # The diffusion networks' x0 loss: AGRoL's per-joint L2 or Eq. (3)'s squared L2
+    # (training/losses.py). Decided by measurement: RESULTS.md "Fidelity switches".
+    loss: DiffusionLoss = DiffusionLoss.per_joint_l2
     # 16 epochs x 64 steps: the shipped pretrained/had_default. `make fit` on a quiet
     # 2-core machine: see README "Training" for the measured wall time.
     max_epochs: int = 16
@@ -63,6 +83,13 @@ class TrainConfig:
     # bf16-mixed: ~2.5x faster on this AMX CPU (the note on issue 5 gives its metric cost).
     precision: str = "bf16-mixed"
     seed: int = 0
+    # torch.compile each network for training (inductor fuses the LayerNorm/SiLU/add/cast
+    # work that dominates a CPU step; ~1 min of compiling first). The same networks and
+    # checkpoints; `bench` reports the steps/s it buys ("training" section).
+    compile: bool = False
+    # checkpoints/last.ckpt is written at every epoch's end and, when > 0, every this many
+    # optimiser steps too (0: epochs only): a killed fit loses at most that much work.
+    checkpoint_every_n_steps: int = 0
 
 
 @dataclass
@@ -137,6 +164,143 @@ def _one_line(err: OmegaConfBaseException) -> str:
     return f"config error at '{key}': {msg}" if key else f"config error: {msg}"
 
 
+# ---- paths ---------------------------------------------------------------------------
+
+#: The config keys that hold paths (a str, an optional str or a list of str).
+PATH_KEYS = ("run_dir", "data.sources", "data.cache_dir", "data.split", "data.smplh_model", "data.mappings")
+#: How a stored config writes the motion-capture root (an OmegaConf resolver: ``${mocap:}/cmu``).
+MOCAP_MARK = "${mocap:}"
+#: Top-level project folders: a foreign path through one of them is mapped into this checkout.
+PROJECT_FOLDERS = ("cache", "runs", "configs", "pretrained", "results", "sweeps")
+
+OmegaConf.register_resolver("mocap", lambda: mocap_root(), replace=True)
+
+
+def mocap_root() -> str:
+    """The motion-capture root of this machine: ``$HAD_MOCAP_ROOT`` or ``../shared/data/mocap``."""
+    return os.path.normpath(os.path.abspath(default_mocap_root()))
+
+
+def _under(path: str, root: str) -> str | None:
+    """``path`` relative to ``root`` (posix, "." for the root itself), or None if outside."""
+    rel = os.path.relpath(path, root)
+    return None if rel == ".." or rel.startswith(".." + os.sep) or os.path.isabs(rel) else rel.replace(os.sep, "/")
+
+
+def absolute(path: str) -> str:
+    """A path as the config holds it in memory: relative ones are relative to the project root."""
+    return os.path.normpath(os.path.join(str(REPO_ROOT), os.path.expanduser(path)))
+
+
+def portable(path: str) -> str:
+    """The stored form of ``path``: ``${mocap:}/...``, relative to the project, or absolute."""
+    if path.startswith(MOCAP_MARK):
+        return path
+    path = absolute(path)
+    for root, form in ((mocap_root(), lambda rel: MOCAP_MARK + ("" if rel == "." else "/" + rel)),
+                       (str(REPO_ROOT), lambda rel: rel)):
+        rel = _under(path, root)
+        if rel is not None:
+            return form(rel)
+    return path
+
+
+def _is_checkout(folder: str) -> bool:
+    return os.path.isfile(os.path.join(folder, "had_lightning", "__init__.py")) and \
+        os.path.isfile(os.path.join(folder, "pyproject.toml"))
+
+
+def localize(path: str) -> str:
+    """A stored path, resolved in this checkout.
+
+    Relative paths are relative to the project root. An absolute path that is not under this
+    checkout or this machine's mocap root is mapped when it names a place we know: the part
+    after ``shared/data/mocap`` goes under the mocap root; a path inside another checkout
+    (a folder holding ``had_lightning/`` and ``pyproject.toml``), or one that does not exist
+    here and runs through a project folder (``cache/``, ``runs/``, ...), goes to the same
+    place under this checkout. Anything else (the user's own data elsewhere) stays.
+    """
+    path = absolute(path)
+    if _under(path, str(REPO_ROOT)) is not None or _under(path, mocap_root()) is not None:
+        return path
+    parts = path.split(os.sep)
+    for i in range(len(parts) - 2):
+        if parts[i:i + 3] == ["shared", "data", "mocap"]:
+            return os.path.join(mocap_root(), *parts[i + 3:])
+    parent = os.path.dirname(path)
+    while parent != os.path.dirname(parent):
+        if _is_checkout(parent):
+            return os.path.normpath(os.path.join(str(REPO_ROOT), os.path.relpath(path, parent)))
+        parent = os.path.dirname(parent)
+    if not os.path.exists(path):
+        for i, part in enumerate(parts):
+            if part in PROJECT_FOLDERS:
+                return os.path.join(str(REPO_ROOT), *parts[i:])
+    return path
+
+
+def _map_paths(tree: dict, fn) -> dict:
+    """``tree`` (a plain config dict, changed in place) with ``fn`` applied to every PATH_KEYS value."""
+    for key in PATH_KEYS:
+        *parents, leaf = key.split(".")
+        node = tree
+        for name in parents:
+            node = node.get(name) if isinstance(node, dict) else None
+        if not isinstance(node, dict) or node.get(leaf) is None:
+            continue
+        value = node[leaf]
+        node[leaf] = [fn(str(v)) for v in value] if isinstance(value, (list, tuple)) else fn(str(value))
+    return tree
+
+
+def _paths_in_memory(cfg: ExperimentConfig, fn) -> ExperimentConfig:
+    cfg.run_dir = fn(cfg.run_dir)
+    d = cfg.data
+    d.sources, d.mappings = [fn(s) for s in d.sources], [fn(m) for m in d.mappings]
+    d.cache_dir, d.split = fn(d.cache_dir), fn(d.split)
+    d.smplh_model = fn(d.smplh_model) if d.smplh_model else d.smplh_model
+    return cfg
+
+
+# ---- values --------------------------------------------------------------------------
+
+#: Lightning's precision names that train on CPU or GPU.
+PRECISIONS = ("32-true", "bf16-mixed", "16-mixed", "64-true", "bf16-true", "16-true", "32", "16", "bf16", "64")
+ACCELERATORS = ("cpu", "gpu", "cuda", "mps", "auto")
+
+
+def validate(cfg: ExperimentConfig) -> ExperimentConfig:
+    """``cfg`` if every value is in range, else ConfigError naming the first key that is not."""
+    t, d, e, o = cfg.train, cfg.data, cfg.eval, cfg.train.optim
+    checks = [
+        ("train.precision", str(t.precision) in PRECISIONS, f"{t.precision!r} is not a precision (one of {', '.join(PRECISIONS[:5])})"),
+        ("train.max_epochs", t.max_epochs >= 1 or (t.max_epochs == -1 and t.max_steps >= 1),
+         f"{t.max_epochs} (need >= 1, or -1 with train.max_steps > 0)"),
+        ("train.max_steps", t.max_steps == -1 or t.max_steps >= 1, f"{t.max_steps} (need >= 1, or -1: no step limit)"),
+        ("train.checkpoint_every_n_steps", t.checkpoint_every_n_steps >= 0, f"{t.checkpoint_every_n_steps} (need >= 0; 0: epochs only)"),
+        ("train.optim.lr", o.lr >= 0, f"{o.lr} (need >= 0)"),
+        ("train.optim.grad_clip", o.grad_clip >= 0, f"{o.grad_clip} (need >= 0; 0: no clipping)"),
+        ("data.batch_size", d.batch_size >= 1, f"{d.batch_size} (need >= 1)"),
+        ("data.samples_per_epoch", d.samples_per_epoch >= d.batch_size,
+         f"{d.samples_per_epoch} is fewer than one batch (data.batch_size={d.batch_size})"),
+        ("data.window", d.window >= 2, f"{d.window} (need >= 2 frames)"),
+        ("data.num_workers", d.num_workers >= 0, f"{d.num_workers} (need >= 0)"),
+        ("eval.every_n_epochs", e.every_n_epochs >= 1, f"{e.every_n_epochs} (need >= 1)"),
+        ("eval.batch_windows", e.batch_windows >= 1, f"{e.batch_windows} (need >= 1)"),
+        ("eval.max_sequences", e.max_sequences >= 0, f"{e.max_sequences} (need >= 0; 0: all)"),
+        ("trainer.accelerator", cfg.trainer.accelerator in ACCELERATORS,
+         f"{cfg.trainer.accelerator!r} is not an accelerator (one of {', '.join(ACCELERATORS)})"),
+        ("trainer.log_every_n_steps", cfg.trainer.log_every_n_steps >= 1, f"{cfg.trainer.log_every_n_steps} (need >= 1)"),
+        ("trainer.num_nodes", cfg.trainer.num_nodes >= 1, f"{cfg.trainer.num_nodes} (need >= 1)"),
+    ]
+    for key, ok, why in checks:
+        if not ok:
+            raise ConfigError(f"config error at '{key}': {why}")
+    return cfg
+
+
+# ---- loading and storing -------------------------------------------------------------
+
 def load_config(files: list[str | Path] = (), overrides: list[str] = ()) -> ExperimentConfig:
     """Defaults < experiment=NAME < each file < key=value overrides -> ExperimentConfig."""
     overrides = list(overrides)
@@ -153,16 +317,34 @@ def load_config(files: list[str | Path] = (), overrides: list[str] = ()) -> Expe
     try:
         cfg = OmegaConf.structured(ExperimentConfig)
         for path in layers:
-            if not path.exists():
+            if not path.is_file():
                 raise ConfigError(f"config error: no such file {path}")
-            cfg = OmegaConf.merge(cfg, OmegaConf.load(path))
+            cfg = OmegaConf.merge(cfg, _load_yaml(path))
         for item in overrides:
             if "=" not in item:
                 raise ConfigError(f"config error: override {item!r} is not key=value")
         cfg = OmegaConf.merge(cfg, OmegaConf.from_dotlist(overrides))
-        return OmegaConf.to_object(cfg)
+        return validate(_paths_in_memory(OmegaConf.to_object(cfg), absolute))
     except OmegaConfBaseException as err:
         raise ConfigError(_one_line(err)) from None
+
+
+def _load_yaml(path: Path) -> DictConfig:
+    """A config file as OmegaConf reads it, or one line naming the file and its fault."""
+    import yaml
+
+    try:
+        data = OmegaConf.load(path)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark is not None else ""
+        problem = getattr(err, "problem", None) or str(err).splitlines()[0]
+        raise ConfigError(f"config error: {path}{where}: not valid YAML ({problem})") from None
+    except (UnicodeDecodeError, OSError) as err:
+        raise ConfigError(f"config error: {path}: unreadable ({err.__class__.__name__})") from None
+    if not isinstance(data, DictConfig):
+        raise ConfigError(f"config error: {path}: holds a {type(data).__name__}, not a mapping of config keys")
+    return data
 
 
 def apply_overrides(cfg: ExperimentConfig, overrides: list[str]) -> ExperimentConfig:
@@ -172,26 +354,35 @@ def apply_overrides(cfg: ExperimentConfig, overrides: list[str]) -> ExperimentCo
             raise ConfigError(f"config error: override {item!r} is not key=value")
     try:
         merged = OmegaConf.merge(OmegaConf.structured(cfg), OmegaConf.from_dotlist(list(overrides)))
-        return OmegaConf.to_object(merged)
+        return validate(_paths_in_memory(OmegaConf.to_object(merged), absolute))
     except OmegaConfBaseException as err:
         raise ConfigError(_one_line(err)) from None
 
 
 def from_container(data: dict) -> ExperimentConfig:
-    """A saved plain-dict config (checkpoint, run folder) -> ExperimentConfig, or ConfigError."""
+    """A stored plain-dict config (checkpoint, run folder) -> ExperimentConfig, or ConfigError.
+
+    Its paths are resolved in this checkout (``localize``): relative ones against the
+    project root, ``${mocap:}`` against the mocap root, another checkout's mapped here.
+    """
+    if not isinstance(data, dict):
+        raise ConfigError(f"config error: a stored config is a mapping of keys, not a {type(data).__name__}")
     try:
-        return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(ExperimentConfig), data))
+        cfg = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(ExperimentConfig), data))
     except OmegaConfBaseException as err:
         raise ConfigError(
             _one_line(err) + " (the checkpoint was written by a different version of the config;"
             " re-train, or fix the key in its config.yaml)"
         ) from None
+    return _paths_in_memory(cfg, localize)
 
 
 def to_container(cfg: ExperimentConfig | DictConfig) -> dict:
-    """Plain dict (enums as strings): what checkpoints and run folders store."""
-    return OmegaConf.to_container(OmegaConf.structured(cfg), enum_to_str=True)
+    """Plain dict (enums as strings), paths in their portable form: what checkpoints and run
+    folders store."""
+    return _map_paths(OmegaConf.to_container(OmegaConf.structured(cfg), enum_to_str=True), portable)
 
 
 def to_yaml(cfg: ExperimentConfig) -> str:
-    return OmegaConf.to_yaml(OmegaConf.structured(cfg))
+    """The portable YAML a run folder's ``config.yaml`` holds."""
+    return OmegaConf.to_yaml(OmegaConf.create(to_container(cfg)))

@@ -133,3 +133,44 @@ def test_stream_command_reports_online_offline_loss_and_latency(module, tmp_path
     assert report["latency"]["p99_ms"] >= report["latency"]["p50_ms"] > 0
     text = capsys.readouterr().out
     assert "online (causal)" in text and "p50" in text and out.with_suffix(".md").exists()
+
+
+def test_stream_a_file_with_gaps_repeats_and_a_dropped_tracker(module, take, tmp_path_factory, prepared_cache,
+                                                               tmp_path, capsys):
+    from had_lightning.apps.tracking_io import write_tracking
+
+    frames = 150
+    time = torch.arange(frames, dtype=torch.float64) / 60
+    positions, quats = take.positions[:frames].clone(), matrix_to_quaternion(take.rotations[:frames]).clone()
+    positions[110:130, 1] = float("nan")  # the left hand drops out for 20 frames
+    keep = [i for i in range(frames) if not 50 <= i < 80]  # 30 frames missing: a 0.5 s gap in the stamps
+    keep = keep[:90] + [keep[89], keep[89]] + keep[90:]  # one stamp sent three times
+    path = tmp_path / "live.npz"
+    write_tracking(path, time[keep].numpy(), positions[keep].numpy(), quats[keep].numpy())
+    run = tiny_run(tmp_path_factory, prepared_cache)
+    out = tmp_path / "live.json"
+    assert cli_main(["stream", "--run", str(run), "--input", str(path), "--out", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert report["frames"] == len(keep) == 122
+    assert report["max_runs_per_push"] == 1  # the latency bound: no push ever runs the model twice
+    assert report["model_runs"] == len(keep) - 2  # the repeated stamps cost nothing
+    assert report["repeated"] == [90, 91]  # file frames 90, 91 repeat frame 89's stamp
+    assert report["gaps"] == [{"frame": 50, "time_s": pytest.approx(80 / 60), "missing": 30}]
+    # 20 frames lost, two of them sent three times: 22 file frames show the hand held.
+    assert report["held"] == [{"tracker": "left_hand", "first_frame": 80, "frames": 22, "start_s": pytest.approx(110 / 60)}]
+    assert report["after_gap_max_ms"] > 0
+    text = capsys.readouterr().out
+    assert "held left_hand: 22 frame(s) from frame 80" in text and "gap: 30 frame(s) missing before frame 50" in text
+
+
+def test_the_frame_after_a_gap_has_no_velocity(module, take):
+    positions, quats = take.positions[:80], matrix_to_quaternion(take.rotations[:80])
+    streamer = StreamingReconstructor(module)
+    rows = []
+    for i in list(range(40)) + list(range(60, 80)):  # frames 40..59 never arrive
+        pose = streamer.push(positions[i], quats[i], time=i / 60)
+        rows.append(streamer.rows[-1])
+        assert pose.gap_frames == (20 if i == 60 else 0) and pose.calls == 1
+    after = rows[40]
+    assert torch.equal(after[45:54], torch.zeros(9, dtype=after.dtype))  # no jump over the missing 1/3 s
+    assert not torch.equal(rows[41][45:54], torch.zeros(9, dtype=after.dtype))

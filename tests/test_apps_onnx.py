@@ -147,8 +147,32 @@ def test_agrol_denoiser_exports_too(tmp_path, prepared_cache):
 
 
 def test_export_command_with_fewer_steps(run_dir, tmp_path, capsys):
-    assert cli_main(["export", "--run", str(run_dir), "--steps", "4", "--out", str(tmp_path / "out")]) == 0
+    # R = 2 (the fewest network calls to export: the dynamo exporter takes seconds per call)
+    assert cli_main(["export", "--run", str(run_dir), "--steps", "2", "--out", str(tmp_path / "out")]) == 0
     out = capsys.readouterr().out
-    assert "had_sampler_R4.onnx  (onnxruntime vs PyTorch: max abs diff" in out
+    assert "had_sampler_R2.onnx  (onnxruntime vs PyTorch: max abs diff" in out
+    assert "[torch.onnx]" not in out  # the exporter's own progress lines stay quiet
     recipe = json.loads((tmp_path / "out" / "had_sampler.json").read_text())
-    assert [s["kind"] for s in recipe["steps"]] == ["pmr", "ap", "sp", "ap"]  # Rp = 1 of 4 (25 %)
+    assert [s["kind"] for s in recipe["steps"]] == ["pmr", "ap"]  # Rp = floor(0.25 * 2 + 0.5) = 1 of 2
+
+
+def test_export_files_are_the_dynamo_exporters(exported):
+    """Written by torch.export + torchlib: opset 18 with LayerNorm as one LayerNormalization node
+    (the TorchScript exporter wrote opset 15 here, LayerNorm spelt out in plain ops)."""
+    import onnx
+
+    for name in ("han_sp_denoiser.onnx", "had_sampler_R8.onnx"):
+        model = onnx.load(exported.folder / name)
+        assert {i.domain: i.version for i in model.opset_import}[""] == 18
+        assert "LayerNormalization" in {n.op_type for n in model.graph.node}
+
+
+def test_export_without_its_extra_stops_in_one_line(run_dir, tmp_path, capsys, monkeypatch):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "onnxscript" else real(name, *a))
+    assert cli_main(["export", "--run", str(run_dir), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.strip().splitlines() == ["error: export needs onnxscript: pip install 'had_lightning[export]'"]
+    assert not (tmp_path / "out").exists()

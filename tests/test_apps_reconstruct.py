@@ -37,7 +37,7 @@ def test_example_csv_to_bvh_and_npz(run_dir, tmp_path, capsys):
     recon = load_npz(npz)
     assert recon.positions.shape == (360, 22, 3) and recon.local_rotations.shape == (360, 22, 3, 3)
     with np.load(npz) as z:
-        assert z["poses"].shape == (360, 66) and z["trans"].shape == (360, 3) and float(z["mocap_framerate"]) == 60
+        assert z["poses"].shape == (360, 156) and z["trans"].shape == (360, 3) and float(z["mocap_framerate"]) == 60
     # The head sits on the tracked head (the root translation is placed so).
     assert torch.allclose(recon.positions[:, Joint.head], recon.tracker_positions[:, 0], atol=1e-5)
 
@@ -84,8 +84,10 @@ def _bad_csv(tmp_path, kind: str):
         table[100:130, names.index("right_hand_px")] = np.nan
     elif kind == "time backwards":
         table[50, 0] = table[48, 0]
-    elif kind == "too short":
-        table = table[:WINDOW]  # one window needs N + 1 frames
+    elif kind == "one frame":
+        table = table[:1]  # one pose needs two frames (the first has no velocity)
+    elif kind == "short":
+        table = table[:WINDOW // 2]  # less than one window: padded at the front
     elif kind == "non-unit":
         q = slice(names.index("head_qx"), names.index("head_qw") + 1)
         table[:, q] *= 1.05
@@ -97,7 +99,7 @@ def _bad_csv(tmp_path, kind: str):
     ("missing column", "missing column(s) right_hand_qz"),
     ("nan", "right_hand is lost in 30 frame(s)"),
     ("time backwards", "time goes backwards at frame 50"),
-    ("too short", f"is shorter than one window: this model needs at least {WINDOW + 1}"),
+    ("one frame", "1 frame(s) at 60 fps: a reconstruction needs at least 2"),
 ])
 def test_bad_input_gives_one_error_line(run_dir, tmp_path, capsys, kind, message):
     path = _bad_csv(tmp_path, kind)
@@ -131,3 +133,92 @@ def test_unity_input_gives_the_same_body(run_dir, tmp_path):
     # Fixed noise (online): the body is a smooth function of the input, so ~1e-6 in is ~1e-6 out.
     a, u = reconstruct(module, amass, online=True), reconstruct(module, unity, online=True)
     assert float((a.positions - u.positions).abs().max()) < 1e-3
+
+
+def test_a_take_shorter_than_one_window_is_padded_as_the_protocol_pads_it(run_dir, tmp_path, capsys):
+    from had_lightning.apps.tracking_io import load_tracking
+    from had_lightning.evaluation.loop import make_windows
+
+    path = _bad_csv(tmp_path, "short")
+    out = tmp_path / "short.npz"
+    assert cli_main(["reconstruct", "--run", str(run_dir), "--input", str(path), "--output", str(out)]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("warning:") and "shorter than one window" in err[0], err
+    recon = load_npz(out)
+    assert recon.num_frames == WINDOW // 2 - 1
+    # The poses are the protocol's: one window front-padded with the first input row.
+    module = load_tiny(run_dir)
+    tracking = load_tracking(path)
+    [window] = make_windows(tracking.num_frames - 1, WINDOW)
+    assert window.start == -(WINDOW - (WINDOW // 2 - 1))
+    rot6d = predict_sequences(module.predictor("had"), [type("S", (), {"sparse": tracking.sparse().float()})],
+                              window=WINDOW)[0]
+    from had_lightning.apps.model import pose_from_rot6d
+
+    _, _, positions = pose_from_rot6d(rot6d.double(), module.offsets.double(), tracking.positions[1:, 0])
+    assert torch.allclose(recon.positions, positions.float().double(), atol=1e-5)
+
+
+def _cached_take(module, prepared_cache):
+    """The first test take's trackers and truth exactly as the protocol's cache computes them."""
+    from had_lightning.apps.online_eval import split_takes
+    from had_lightning.apps.reconstruct import Truth
+    from had_lightning.apps.tracking_io import Tracking
+    from had_lightning.geometry import rot6d_to_matrix
+
+    take = split_takes(MotionCache(prepared_cache), "test")[0]
+    frames = take.positions.shape[0]
+    tracking = Tracking(time=torch.arange(frames, dtype=torch.float64) / 60, positions=take.positions,
+                        rotations=take.rotations, source=take.name)
+    truth = Truth(local_rotations=rot6d_to_matrix(take.features.rot6d.double().unflatten(-1, (22, 6))),
+                  positions=take.features.positions.double())
+    return take, tracking, truth
+
+
+def test_reconstruct_is_evaluate_on_the_same_take_and_seed(run_dir, prepared_cache):
+    from had_lightning.evaluation import evaluate, head_aligned_positions
+    from had_lightning.metrics import protocol_metrics
+
+    module = load_tiny(run_dir)
+    take, tracking, truth = _cached_take(module, prepared_cache)
+    features, offsets = take.features, MotionCache(prepared_cache).offsets.double()
+    # Chunks of 3 windows: the take goes through many chunks, as a long one does.
+    recon = reconstruct(module, tracking, "had", truth=truth, batch_size=3)
+    assert torch.equal(tracking.sparse().float(), features.sparse)  # the same input bytes, so the same seeds
+    # evaluate's own steps: its windows, its per-window seeds, FK, the body on the true head.
+    rot6d = predict_sequences(module.predictor("had"), [features], window=WINDOW)[0]
+    protocol = head_aligned_positions(rot6d.double().unflatten(-1, (22, 6)), offsets, features.positions.double()[:, Joint.head])
+    assert recon.positions.shape == protocol.shape
+    # Equal up to float32 sums over other batch shapes (~1e-6 m); another seed or window would be centimetres.
+    assert float((recon.positions - protocol).abs().max()) < 1e-5
+    # ... and evaluate's numbers from reconstruct's positions (MPJRE reads the raw 6D, which a body does not keep).
+    result = evaluate(module.predictor("had"), [features], offsets, window=WINDOW).mean
+    from had_lightning.geometry import matrix_to_rot6d
+
+    ours = protocol_metrics(recon.positions, features.positions.double(), matrix_to_rot6d(recon.local_rotations),
+                            features.rot6d.double())
+    for key in ("mpjpe", "hand_pe", "upper_pe", "lower_pe", "root_pe", "mpjve", "jitter"):
+        assert abs(ours[key] - result[key]) < 1e-4 * max(1.0, abs(result[key])), key
+
+
+def test_online_reconstruction_is_causal(run_dir, prepared_cache):
+    from had_lightning.apps.online import NoiseMode, online_predictions, sampler_predictor, stream_sparse
+    from had_lightning.apps.tracking_io import Tracking
+
+    module = load_tiny(run_dir)
+    _, tracking, _ = _cached_take(module, prepared_cache)
+    keep = 130
+    short = Tracking(tracking.time[:keep], tracking.positions[:keep].clone(), tracking.rotations[:keep], source="take")
+    first = reconstruct(module, short, "had", online=True, batch_size=16)
+    # The causal reconstructor's own numbers (what `stream` pushes), computed at once.
+    rows = stream_sparse(short.positions, short.rotations)
+    rot6d = online_predictions(sampler_predictor(module, "had", NoiseMode.fixed), rows, WINDOW, 16)[1:]
+    from had_lightning.apps.model import pose_from_rot6d
+
+    _, _, joints = pose_from_rot6d(rot6d, module.offsets.double(), short.positions[1:, 0])
+    assert float((first.positions - joints).abs().max()) < 1e-5  # float32 batch shapes apart
+    k = 70  # perturb every tracking frame after k: poses up to frame k must not move
+    short.positions[k + 1 :] += torch.tensor([0.3, -0.2, 0.1], dtype=torch.float64)
+    second = reconstruct(module, short, "had", online=True, batch_size=16)
+    assert torch.equal(first.positions[:k], second.positions[:k])  # pose i is tracking frame i + 1
+    assert not torch.allclose(first.positions[k + 5], second.positions[k + 5], atol=1e-3)

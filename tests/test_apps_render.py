@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import shutil
-import subprocess
-
 import numpy as np
 import pytest
 from PIL import Image
@@ -59,23 +56,28 @@ def test_gif_has_the_frames_and_they_change(recon, tmp_path):
     assert_moving_picture(gif_frames(result.path))
 
 
-def test_mp4_falls_back_to_gif_without_ffmpeg(recon, tmp_path, monkeypatch):
-    monkeypatch.setattr(render, "has_ffmpeg", lambda: False)
-    result = render.render_video(recon, tmp_path / "clip.mp4", stride=10, max_frames=FRAMES, dpi=40)
-    assert result.format == "gif" and result.path.suffix == ".gif" and len(gif_frames(result.path)) == FRAMES
+def test_mp4_without_ffmpeg_is_an_error_not_a_gif(recon, tmp_path, monkeypatch):
+    monkeypatch.setattr(render, "ffmpeg_exe", lambda: None)
+    with pytest.raises(ValueError, match="no ffmpeg to write MP4"):
+        render.render_video(recon, tmp_path / "clip.mp4", stride=10, max_frames=FRAMES, dpi=40)
+    assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.skipif(not render.has_ffmpeg() or shutil.which("ffprobe") is None, reason="no ffmpeg installed")
-def test_mp4_has_the_frames_and_they_change(recon, tmp_path):
+def test_mp4_has_the_frames_and_they_change(recon, tmp_path, monkeypatch):
+    # No system ffmpeg needed: imageio-ffmpeg's own binary writes it (and reads it back here).
+    import imageio_ffmpeg
+
+    monkeypatch.setattr(render.shutil, "which", lambda name: None)
+    assert render.ffmpeg_exe() == imageio_ffmpeg.get_ffmpeg_exe()
     result = render.render_video(recon, tmp_path / "clip.mp4", stride=10, max_frames=FRAMES, dpi=40)
-    assert result.format == "mp4"
-    count = subprocess.run(["ffprobe", "-v", "error", "-count_frames", "-select_streams", "v:0", "-show_entries",
-                            "stream=nb_read_frames", "-of", "csv=p=0", str(result.path)], capture_output=True, text=True)
-    assert int(count.stdout.strip()) == FRAMES
-    pngs = tmp_path / "frames"
-    pngs.mkdir()
-    subprocess.run(["ffmpeg", "-v", "error", "-i", str(result.path), str(pngs / "%03d.png")], check=True)
-    assert_moving_picture([np.asarray(Image.open(p).convert("RGB")) for p in sorted(pngs.glob("*.png"))])
+    assert result.format == "mp4" and result.path.suffix == ".mp4"
+    assert result.path.read_bytes()[4:8] == b"ftyp"  # an MP4 container
+    reader = imageio_ffmpeg.read_frames(str(result.path))
+    meta = next(reader)
+    width, height = meta["size"]
+    frames = [np.frombuffer(f, np.uint8).reshape(height, width, 3) for f in reader]
+    assert meta["codec"].startswith("h264")
+    assert_moving_picture(frames)
 
 
 def test_plots_and_still_are_pictures(recon, tmp_path):
@@ -94,5 +96,6 @@ def test_render_command_from_the_example_csv(run_dir, tmp_path, capsys):
                          "--max-frames", "3", "--stride", "30", "--dpi", "40"]) == 0
     assert (tmp_path / "v.gif").exists() and (tmp_path / "v_timeline.png").exists()
     assert not (tmp_path / "v_joint_errors.png").exists()  # no truth in a tracking file
+    capsys.readouterr()
     assert cli_main(["render", "--output", str(tmp_path / "w.gif")]) == 2
     assert capsys.readouterr().err.strip().startswith("error: give --reconstruction")

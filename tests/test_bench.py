@@ -71,6 +71,24 @@ def test_bench_json_online_training_and_table(quick):
         assert all(ms > 0 for ms in v.values())
     assert "skipped" in result["bf16_metrics"]
     assert "had_vs_agrol" in printed and "| HAD (R=8, 25 % PMR) |" in printed
+    for name, c in result["training_throughput"].items():
+        assert c["ratio"] == pytest.approx(c["compiled_steps_per_s"] / c["eager_steps_per_s"], rel=1e-6)
+        # compiling must not change what is learnt: the same loss after the same steps, to rounding
+        assert c["loss_rel_diff"] < 1e-2, (name, c)
+        assert c["loss_eager"] > 0 and c["compile_s"] > 0
+    assert "Training steps/s" in printed
+
+
+def test_quick_bench_never_writes_the_shipped_bench_json(tmp_path, monkeypatch):
+    """--quick without --out prints and writes nothing (it used to replace bench.json)."""
+    monkeypatch.chdir(tmp_path)
+    import had_lightning.bench.suite as suite
+
+    monkeypatch.setattr(suite, "run_bench", lambda options, command: {"seconds": 0.0, "_options": options})
+    monkeypatch.setattr("had_lightning.bench.report.render", lambda result: "table")
+    assert cli_main(["bench", "--quick"]) == 0
+    assert not (tmp_path / "bench.json").exists()
+    assert cli_main(["bench", "--quick", "--threads", "-2"]) == 2
 
 
 def test_interleaved_rotates_the_order_and_times_every_round():

@@ -157,3 +157,66 @@ def test_the_makefile_fit_overrides_load() -> None:
     line = next(l for l in makefile.splitlines() if "had_lightning fit" in l)
     overrides = [w.replace("$(DATA)", "../shared/data/mocap").strip('"') for w in line.split("fit", 1)[1].split() if "=" in w]
     load_config([], overrides)
+
+
+# ---- portable paths ----------------------------------------------------------------------
+
+def test_stored_paths_are_portable_and_resolve_in_this_checkout(tmp_path: Path, monkeypatch) -> None:
+    from had_lightning.config import MOCAP_MARK, REPO_ROOT, localize, mocap_root, portable
+
+    monkeypatch.chdir(tmp_path)  # relative config paths are the project's, wherever we run from
+    cfg = load_config([], ["run_dir=runs/x", "data.sources=[../shared/data/mocap/cmu]", "data.cache_dir=cache/c",
+                           "data.split=configs/data/splits/bundled.yaml"])
+    assert cfg.run_dir == str(REPO_ROOT / "runs" / "x")
+    stored = to_container(cfg)
+    assert stored["run_dir"] == "runs/x" and stored["data"]["cache_dir"] == "cache/c"
+    assert stored["data"]["split"] == "configs/data/splits/bundled.yaml"
+    if Path(mocap_root()) == (REPO_ROOT.parent / "shared" / "data" / "mocap").resolve():
+        assert stored["data"]["sources"] == [MOCAP_MARK + "/cmu"]
+    assert from_container(stored) == cfg
+    assert portable(str(tmp_path / "mine")) == str(tmp_path / "mine")  # outside both roots: absolute
+
+    # Another machine's absolute paths (an older checkpoint) land in this checkout.
+    assert localize("/elsewhere/checkout/cache/bundled") == str(REPO_ROOT / "cache" / "bundled")
+    assert localize("/home/someone/shared/data/mocap/cmu/bvh") == str(Path(mocap_root()) / "cmu" / "bvh")
+    other = tmp_path / "other_checkout"
+    (other / "had_lightning").mkdir(parents=True)
+    (other / "had_lightning" / "__init__.py").write_text("")
+    (other / "pyproject.toml").write_text("")
+    (other / "cache" / "bundled").mkdir(parents=True)  # it exists, and is still not ours to use
+    assert localize(str(other / "cache" / "bundled")) == str(REPO_ROOT / "cache" / "bundled")
+    assert localize(str(tmp_path)) == str(tmp_path)  # the user's own folder stays
+    old = to_container(cfg)
+    old["data"].update(cache_dir=str(other / "cache" / "bundled"), sources=["/m/shared/data/mocap"])
+    assert from_container(old).data.cache_dir == str(REPO_ROOT / "cache" / "bundled")
+    assert from_container(old).data.sources == [mocap_root()]
+
+
+def test_the_shipped_run_configs_hold_no_absolute_path() -> None:
+    from had_lightning.config import PATH_KEYS
+
+    for path in (Path(__file__).resolve().parents[1] / "pretrained").glob("*/config.yaml"):
+        stored = yaml.safe_load(path.read_text())
+        for key in PATH_KEYS:
+            value = _get(stored, key)
+            for item in value if isinstance(value, list) else [value]:
+                assert item is None or not Path(item).is_absolute(), (path, key, item)
+
+
+@pytest.mark.parametrize(
+    ("override", "key"),
+    [
+        ("train.precision=fp17", "train.precision"),
+        ("train.max_epochs=-3", "train.max_epochs"),
+        ("train.max_epochs=0", "train.max_epochs"),
+        ("train.max_steps=0", "train.max_steps"),
+        ("train.checkpoint_every_n_steps=-1", "train.checkpoint_every_n_steps"),
+        ("data.batch_size=0", "data.batch_size"),
+        ("data.samples_per_epoch=8", "data.samples_per_epoch"),  # fewer than one batch of 64
+        ("eval.every_n_epochs=0", "eval.every_n_epochs"),
+        ("trainer.accelerator=tpu9", "trainer.accelerator"),
+    ],
+)
+def test_a_value_out_of_range_is_one_line_naming_the_key(override: str, key: str) -> None:
+    assert f"'{key}'" in _one_line_error([], [override])
+    assert load_config([], ["train.max_epochs=-1", "train.max_steps=10"]).train.max_epochs == -1  # -1: no epoch limit

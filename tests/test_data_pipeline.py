@@ -400,12 +400,14 @@ def test_rerunning_prepare_reuses_every_entry(prepared_cache: Path, mocap_root: 
     copy = tmp_path / "cache"
     shutil.copytree(prepared_cache, copy)
     before = load_manifest(copy)
+    written = {p: p.stat().st_mtime_ns for p in (copy / "sequences").rglob("*.npz")}
     start = time.perf_counter()
     report = prepare([mocap_root], copy, load_split(BUNDLED_SPLIT), progress=False)
     seconds = time.perf_counter() - start
     print(f"\nprepare on an unchanged cache: {report.reused} reused in {seconds:.2f} s")
     assert report.converted == 0 and report.reused == len(report.usable) and not report.failed
-    assert seconds < 10.0  # a full conversion takes ~15 s on 2 cores; reuse reads only the npz offsets
+    # Reuse writes no take again (no wall-clock bound: other jobs stretch it on a shared machine).
+    assert written and {p: p.stat().st_mtime_ns for p in written} == written
     assert load_manifest(copy)["takes"] == before["takes"]
 
 
@@ -630,13 +632,16 @@ def test_crops_are_a_pure_function_of_seed_epoch_and_index(canonical: MotionCach
     sequences = [canonical.features(_entry(manifest, t)) for t in takes]
     assert sequences[0].num_frames < window and sequences[1].num_frames < window
     data = CropDataset(sequences, window=window, samples_per_epoch=64, seed=7)
-    assert [s.name for s in data.sequences] == takes[2:]  # shorter than the window: dropped
+    assert [s.name for s in data.sequences] == takes and data.num_short == 2  # short takes are kept
     assert len(data) == 64
+    frames = np.array([s.num_frames for s in sequences], dtype=np.float64)
+    crops = np.where(frames >= window, frames - window + 1, frames)  # a short take counts as T crops
+    np.testing.assert_allclose(data._weights, crops / crops.sum())
 
     def same(a: dict, b: dict) -> bool:
         return a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
 
-    first = [data[i] for i in range(16)]
+    first = [data[i] for i in range(64)]
     again = CropDataset(sequences, window=window, samples_per_epoch=64, seed=7)
     assert all(same(data[i], first[i]) for i in reversed(range(16)))  # order and instance do not matter
     assert all(same(again[i], first[i]) for i in range(16))
@@ -649,20 +654,30 @@ def test_crops_are_a_pure_function_of_seed_epoch_and_index(canonical: MotionCach
     for item in first:
         assert item["sparse"].shape == (window, 54) and item["motion"].shape == (window, 132)
         assert item["positions"].shape == (window, 22, 3)
-        # Each crop is a real window of one take: sparse, motion and positions at one start.
         k, start = _locate(item["sparse"], data.sequences)
-        crop = slice(start, start + window)
-        assert torch.equal(data.sequences[k].rot6d[crop], item["motion"])
-        assert torch.equal(data.sequences[k].positions[crop], item["positions"])
+        seq = data.sequences[k]
+        if seq.num_frames >= window:  # a real window of one take: sparse, motion and positions at one start
+            rows = torch.arange(start, start + window)
+        else:  # the whole take, front-padded with its first frame (the protocol's evaluation padding)
+            assert start == 0
+            rows = (torch.arange(window) - (window - seq.num_frames)).clamp_min(0)
+            assert torch.equal(item["sparse"][: window - seq.num_frames + 1], seq.sparse[:1].expand(window - seq.num_frames + 1, -1))
+        for key, values in (("sparse", seq.sparse), ("motion", seq.rot6d), ("positions", seq.positions)):
+            assert torch.equal(values[rows], item[key]), key
         seen.add(k)
-    assert seen == {0, 1}  # both long takes are drawn
-    with pytest.raises(ValueError, match="196 frames"):
-        CropDataset(sequences[:2], window=window, samples_per_epoch=4)
+    assert seen == {0, 1, 2, 3}  # short and long takes are all drawn
+    with pytest.raises(ValueError, match="no training take"):
+        CropDataset([], window=window, samples_per_epoch=4)
 
 
 def _locate(sparse: torch.Tensor, sequences) -> tuple[int, int]:
-    """(take index, start frame) of the window ``sparse`` (N, 54) among ``sequences``."""
+    """(take index, start frame) of the window ``sparse`` (N, 54) among ``sequences``; a
+    front-padded crop of a short take is found at start 0 by its last rows."""
     for k, seq in enumerate(sequences):
+        if seq.num_frames < len(sparse):
+            if torch.equal(sparse[-seq.num_frames :], seq.sparse):
+                return k, 0
+            continue
         for start in torch.nonzero((seq.sparse == sparse[0]).all(-1)).flatten().tolist():
             if torch.equal(seq.sparse[start : start + len(sparse)], sparse):
                 return k, start

@@ -118,6 +118,23 @@ def test_sample_timesteps_is_uniform_and_seeded():
     b = SCHEDULE.sample_timesteps(5000, "cpu", torch.Generator().manual_seed(1))
     assert torch.equal(a, b) and a.dtype == torch.long
     assert 0 <= int(a.min()) and int(a.max()) <= 999 and abs(float(a.float().mean()) - 499.5) < 15
+    assert not torch.equal(a, SCHEDULE.sample_timesteps(5000, "cpu", torch.Generator().manual_seed(2)))
+
+
+def test_sample_timesteps_draws_every_step_uniformly():
+    """The distribution, not a summary of it: every one of R steps drawn, counts passing a
+    chi-square test, mean and variance those of the discrete uniform on 0..R-1."""
+    from scipy.stats import chisquare
+
+    for schedule in (SCHEDULE.respace(20), SCHEDULE):
+        r, n = schedule.num_steps, 200 * schedule.num_steps
+        draws = schedule.sample_timesteps(n, "cpu", torch.Generator().manual_seed(3))
+        counts = torch.bincount(draws, minlength=r)
+        assert counts.shape == (r,) and int(counts.min()) > 0  # all values hit, none outside 0..R-1
+        assert chisquare(counts.numpy()).pvalue > 1e-3
+        mean, var = (r - 1) / 2, (r**2 - 1) / 12
+        assert abs(float(draws.double().mean()) - mean) < 4 * math.sqrt(var / n)
+        assert float(draws.double().var()) == pytest.approx(var, rel=0.05)
 
 
 # --- plain samplers ---------------------------------------------------------------------
@@ -223,6 +240,55 @@ def test_pinned_output_for_a_fixed_seed():
     assert float(out[SamplerKind.ancestral].sum()) == pytest.approx(PINNED_ANCESTRAL_SUM, abs=1e-4)
     assert out[SamplerKind.ancestral][0, 0].tolist() == pytest.approx(PINNED_ANCESTRAL_ROW, abs=1e-5)
     assert float(out[SamplerKind.ddim].sum()) == pytest.approx(PINNED_DDIM_SUM, abs=1e-4)
+
+
+def independent_loop(kind: SamplerKind, seed: int = 42, steps: int = 8, share: float = 0.25) -> torch.Tensor:
+    """test_pinned_output's run recomputed from the papers, in float64, sharing no package code:
+    the cosine alpha-bar, t_k = floor(k T / R), the posterior of Eq. (2) (DDIM with eta 0),
+    Rp = floor(share R + 0.5) PMR steps (upper body from AP, the rest from SP), then AMR
+    alternating AP, SP; noise drawn from the generator in the sampler's order."""
+    big_t, s_ = 1000, 0.008
+    f = lambda u: math.cos((u + s_) / (1 + s_) * math.pi / 2) ** 2  # noqa: E731
+    alphas, abar_full = [], []
+    for i in range(big_t):
+        alphas.append(1 - min(1 - f((i + 1) / big_t) / f(i / big_t), 0.999))
+        abar_full.append(alphas[-1] * (abar_full[-1] if abar_full else 1.0))
+    use = [k * big_t // steps for k in range(steps)]
+    abar = [abar_full[u] for u in use]
+    prev = [1.0] + abar[:-1]
+    rp = int(math.floor(share * steps + 0.5))
+    plan = ["pmr"] * rp + [("ap", "sp")[i % 2] for i in range(steps - rp)]
+    gen = torch.Generator().manual_seed(seed)
+    x = torch.randn((*COND.shape[:-1], K), generator=gen).double()
+    ap = lambda x, t: 0.5 * torch.tanh(x) + 0.1  # noqa: E731
+    sp = lambda x, t: 0.9 * x - 0.2 * (t / 1000)  # noqa: E731
+    for step, k in zip(plan, reversed(range(steps))):
+        t = use[k]
+        x0 = torch.where(MASK, ap(x, t), sp(x, t)) if step == "pmr" else (ap if step == "ap" else sp)(x, t)
+        beta = 1 - abar[k] / prev[k]
+        if kind is SamplerKind.ddim:
+            eps = (x - math.sqrt(abar[k]) * x0) / math.sqrt(1 - abar[k])
+            x = math.sqrt(prev[k]) * x0 + math.sqrt(1 - prev[k]) * eps
+            continue
+        mean = beta * math.sqrt(prev[k]) / (1 - abar[k]) * x0 + (1 - prev[k]) * math.sqrt(1 - beta) / (1 - abar[k]) * x
+        if k == 0:
+            x = mean
+        else:
+            sigma = math.sqrt(beta * (1 - prev[k]) / (1 - abar[k]))
+            x = mean + sigma * torch.randn(x.shape, generator=gen).double()
+    return x
+
+
+@pytest.mark.parametrize("kind", list(SamplerKind))
+def test_pinned_output_is_an_independent_loop(kind):
+    ap = lambda x, t, c: 0.5 * torch.tanh(x) + 0.1  # noqa: E731
+    sp = lambda x, t, c: 0.9 * x - 0.2 * (t[:, None, None] / 1000)  # noqa: E731
+    got = composite_sample({"ap": ap, "sp": sp}, COND, SCHEDULE, SamplerConfig(steps=8, kind=kind),
+                           torch.Generator().manual_seed(42), motion_dim=K, upper_mask=MASK)
+    want = independent_loop(kind)
+    assert torch.allclose(got.double(), want, atol=1e-5), (got.double() - want).abs().max()
+    pinned = PINNED_ANCESTRAL_SUM if kind is SamplerKind.ancestral else PINNED_DDIM_SUM
+    assert float(want.sum()) == pytest.approx(pinned, abs=1e-4)  # the pinned numbers are these
 
 
 PINNED_ANCESTRAL_SUM = 6.027703285217285

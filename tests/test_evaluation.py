@@ -179,20 +179,51 @@ def test_a_perfect_predictor_gives_zero_errors():
     assert gt.mean["gt_jitter"] == pytest.approx(sum(values) / 3, rel=1e-12)
 
 
-def test_evaluate_scores_a_wrong_predictor_like_protocol_metrics():
+def numpy_head_aligned_fk(rot6d: np.ndarray, offsets: np.ndarray, head_target: np.ndarray) -> np.ndarray:
+    """(T, 22, 6), (22, 3), (T, 3) -> (T, 22, 3), from protocol.md alone: Gram-Schmidt, FK with
+    zero translation, the whole body moved so that the head lands on the tracked head."""
+    a, b = rot6d[..., :3], rot6d[..., 3:]
+    x = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    y = b - (x * b).sum(-1, keepdims=True) * x
+    y = y / np.linalg.norm(y, axis=-1, keepdims=True)
+    local = np.stack([x, y, np.cross(x, y)], axis=-1)  # (T, 22, 3, 3), columns
+    parents = [-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19]  # protocol.md's tree
+    glob, pos = [None] * 22, [None] * 22
+    for j, p in enumerate(parents):
+        glob[j] = local[:, j] if p < 0 else glob[p] @ local[:, j]
+        pos[j] = np.broadcast_to(offsets[j], (len(rot6d), 3)) if p < 0 else pos[p] + glob[p] @ offsets[j]
+    positions = np.stack(pos, axis=1)
+    return positions + (head_target - positions[:, 15])[:, None]
+
+
+def test_evaluate_scores_a_wrong_predictor_like_an_independent_reference():
+    """A predictor that is wrong everywhere, as a network is (noisy, non-orthonormal 6D on every
+    joint): evaluate's per-take and mean numbers equal the protocol computed in numpy to 1e-9."""
+    from test_metrics import numpy_mpjre_raw, numpy_reference
+
     offsets = make_offsets(np.random.default_rng(5))
-    seqs = make_sequences([30, 70], offsets, seed=5)
+    seqs = make_sequences([30, 70, N + 11], offsets, seed=5)
     oracle = OraclePredictor(seqs)
-    tilt = matrix_to_rot6d(axis_angle_to_matrix(torch.tensor([0.2, 0.0, 0.0], dtype=torch.float64)))
+    noise = torch.from_numpy(np.random.default_rng(55).normal(scale=0.1, size=oracle.table.shape))
 
-    def bent_knee(sparse):
-        out = oracle(sparse).clone()
-        out[..., Joint.l_knee * 6 : Joint.l_knee * 6 + 6] = tilt  # one joint wrong
-        return out
+    def noisy(sparse):  # a function of the input frame, whichever window it sits in
+        return oracle(sparse) + noise[sparse[..., FRAME_ID].long()]
 
-    result = evaluate(bent_knee, seqs, offsets, window=16)
-    assert result.mean["mpjre"] > 0 and result.mean["mpjpe"] > 0
-    assert result.mean["hand_pe"] == pytest.approx(0.0, abs=1e-9)  # the head and arms are untouched
+    result = evaluate(noisy, seqs, offsets, window=16, batch_size=5)
+    start = 0
+    for seq in seqs:
+        n = seq.rot6d.shape[0]
+        pred_6d = (seq.rot6d + noise[start : start + n]).reshape(n, 22, 6).numpy()
+        start += n
+        gt_6d, gt_pos = seq.rot6d.reshape(n, 22, 6).numpy(), seq.positions.numpy()
+        pred_pos = numpy_head_aligned_fk(pred_6d, offsets.numpy(), gt_pos[:, Joint.head])
+        expected = numpy_reference(pred_pos, gt_pos, pred_6d, gt_6d) | {"mpjre": numpy_mpjre_raw(pred_6d, gt_6d)}
+        got = result.per_sequence[seq.name]
+        for key in METRIC_KEYS:
+            assert got[key] == pytest.approx(expected[key], abs=1e-9), (seq.name, key)
+        assert got["mpjpe"] > 1.0  # cm: wrong everywhere
+    for key in METRIC_KEYS:  # the plain mean over takes
+        assert result.mean[key] == pytest.approx(np.mean([v[key] for v in result.per_sequence.values()]), abs=1e-12)
 
 
 def test_eval_result_renders_a_table1_row():

@@ -87,12 +87,97 @@ def test_moving_position_channels_below_the_root(tmp_path: Path) -> None:
     text = GOOD_BVH.replace("CHANNELS 3 Zrotation", "CHANNELS 4 Xposition Zrotation")
     for old, new in ((" 0 0 0 0\n", " 0 0 0 0 0\n"), (" 0 10 0\n", " 3 0 10 0\n"), (" 0 20 0\n", " 6 0 20 0\n")):
         text = text.replace(old, new)  # Chest's X position: 0, 3, 6
-    assert "joint Chest has moving position channels" in _fault(_bvh(tmp_path, text), read_bvh)
+    message = _fault(_bvh(tmp_path, text), read_bvh)
+    assert "joint Chest has moving position channels (Xposition moves by 6 file units over the take)" in message
 
 
 def test_unit_that_cannot_be_guessed(tmp_path: Path) -> None:
     text = GOOD_BVH.replace("OFFSET 0 100 0", "OFFSET 0 10 0").replace("OFFSET 0 70 0", "OFFSET 0 7 0")
-    assert "cannot guess the length unit from a rest height of 17" in _fault(_bvh(tmp_path, text), read_bvh)
+    message = _fault(_bvh(tmp_path, text), read_bvh)
+    assert "cannot guess the length unit: the posed body is 16.97 file units tall" in message and "pass --unit" in message
+
+
+@pytest.mark.parametrize(
+    ("scale", "unit", "fault"),
+    [
+        (10.0, "cm", "assumed centimetres (--unit cm): the body comes out 17 m tall, not a person"),
+        (0.1, "cm", "assumed centimetres (--unit cm): the body comes out 17 cm tall, not a person"),
+        (1.0, "m", "assumed metres (--unit m): the body comes out 170 m tall"),
+        (1.0, "in", "assumed inches (--unit in): the body comes out 4.31 m tall"),
+    ],
+)
+def test_a_unit_that_contradicts_the_body(tmp_path: Path, scale: float, unit: str, fault: str) -> None:
+    text = GOOD_BVH.replace("OFFSET 0 100 0", f"OFFSET 0 {100 * scale:g} 0").replace("OFFSET 0 70 0", f"OFFSET 0 {70 * scale:g} 0")
+    message = _fault(_bvh(tmp_path, text), lambda p: read_bvh(p, unit=unit))
+    assert fault in message and message.endswith("pass the file's real unit with --unit")
+
+
+def test_the_unit_is_judged_from_the_posed_body_not_the_rest(tmp_path: Path) -> None:
+    """A rest pose lying along +x (bandai2's kind) is 0 tall; the take stands 1.7 m (cm)."""
+    lying = GOOD_BVH.replace("OFFSET 0 100 0", "OFFSET 100 0 0").replace("OFFSET 0 70 0", "OFFSET 70 0 0")
+    lying = lying.replace("0 90 0 0 0 0", "0 90 0 90 0 0").replace("1 90 0 5 0 0", "1 90 0 90 0 0")
+    lying = lying.replace("2 90 0 10 0 0", "2 90 0 90 0 0")  # Zrotation 90: the chain stands up
+    motion = read_bvh(_bvh(tmp_path, lying, "lying.bvh"))
+    np.testing.assert_allclose(motion.skeleton.offsets[1], [1.0, 0, 0])  # centimetres
+    with pytest.raises(MocapError, match="assumed millimetres"):
+        read_bvh(tmp_path / "lying.bvh", unit="mm")
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "fault"),
+    [
+        ("1 90 0 5 0 0", "1 90 0 1e308 0 0", "absurd value 1e+308 in frame 1, column 3 (Hips Zrotation)"),
+        ("2 90 0 10", "2 1e308 0 10", "absurd value 1e+308 in frame 2, column 1 (Hips Yposition)"),
+        ("0 10 0\n", "0 -3e7 0\n", "absurd value -3e+07 in frame 1, column 7 (Chest Xrotation)"),
+    ],
+)
+def test_absurd_values_are_refused(tmp_path: Path, old: str, new: str, fault: str) -> None:
+    assert fault in _fault(_bvh(tmp_path, GOOD_BVH.replace(old, new, 1)), read_bvh)
+
+
+STUDIO_BVH = """HIERARCHY
+ROOT joint_Root
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT Hips
+  {
+    OFFSET 5 90 -400
+    CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+    JOINT Chest
+    {
+      OFFSET 0 100 0
+      CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+      End Site
+      {
+        OFFSET 0 70 0
+      }
+    }
+  }
+}
+MOTION
+Frames: 3
+Frame Time: 0.0333333
+0 0 0 0 0 0 0 90 0 0 0 0 0 100 0 0 0 0
+0 0 0 0 0 0 1 90 0 5 0 0 0 100.0000004 0 0 10 0
+0 0 0 0 0 0 2 90 0 10 0 0 0 100 0 0 20 0
+"""
+
+
+def test_a_studio_file_reads_like_the_plain_one(tmp_path: Path) -> None:
+    """Position channels on every joint, an all-zero dummy root above the pelvis (bandai2's form)."""
+    studio = read_bvh(_bvh(tmp_path, STUDIO_BVH, "studio.bvh"))
+    plain = read_bvh(_bvh(tmp_path, GOOD_BVH, "good.bvh"))
+    assert studio.skeleton.names == ["Hips", "Chest", "Chest_end"] and studio.skeleton.parents == [-1, 0, 1]
+    np.testing.assert_allclose(studio.local_rotations, plain.local_rotations, atol=1e-12)
+    np.testing.assert_allclose(studio.root_translation, plain.root_translation, atol=1e-12)  # the channels, not OFFSET
+    np.testing.assert_allclose(studio.skeleton.offsets[1:], plain.skeleton.offsets[1:], atol=1e-8)
+    moving = STUDIO_BVH.replace("0 100.0000004 0", "0 112.5 0")
+    message = _fault(_bvh(tmp_path, moving, "moving.bvh"), read_bvh)
+    assert "joint Chest has moving position channels (Yposition moves by 12.5 file units over the take)" in message
+    # A root that moves is no dummy: it stays, and its child's moving position is the fault.
+    kept = STUDIO_BVH.replace("0 0 0 0 0 0 1 90", "0 0 0 0 3 0 1 90")
+    assert "joint Hips has moving position channels" in _fault(_bvh(tmp_path, kept, "kept.bvh"), read_bvh)
 
 
 def test_missing_file(tmp_path: Path) -> None:
@@ -268,3 +353,101 @@ def test_smplh_model_missing_a_key(tmp_path: Path) -> None:
     path = tmp_path / "model.npz"
     np.savez(path, v_template=np.zeros((30, 3)))
     assert "not an SMPL-H model: no 'J_regressor'" in _fault(path, read_smplh_rest_joints)
+
+
+# --- data prepare / data info: every input that stops them ends in one line, exit 2 -----------
+
+
+def _zip(path: Path, members: dict[str, str]) -> Path:
+    import zipfile
+
+    with zipfile.ZipFile(path, "w") as z:
+        for name, text in members.items():
+            z.writestr(name, text)
+    return path
+
+
+def _cli_case(name: str, t: Path) -> tuple[list[str], str]:
+    """(argv, the words the one error line must hold) of one fault case; files made under ``t``."""
+    out = ["--out", str(t / "cache")]
+    good = t / "good"
+    good.mkdir()
+    (good / "walk.bvh").write_text(GOOD_BVH)
+    if name == "corrupt_zip":
+        (t / "takes.zip").write_bytes(b"PK\x03\x04 this is not an archive" * 10)
+        return ["data", "prepare", "--source", str(t / "takes.zip"), *out], f"{t / 'takes.zip'}: not a readable zip archive"
+    if name == "zip_without_mocap":
+        _zip(t / "docs.zip", {"README.txt": "no motion here", "labels/walk.json": "{}"})
+        return ["data", "prepare", "--source", str(t / "docs.zip"), *out], "the zip holds no motion files (.bvh, .amc, .npz) among its 2 member(s)"
+    if name == "unknown_unit":
+        return ["data", "prepare", "--source", str(good), "--unit", "furlong", *out], "--unit: unknown unit 'furlong'; use one of auto, m, cm, mm, in, cmu"
+    if name == "missing_source":
+        return ["data", "prepare", "--source", str(t / "nowhere"), *out], f"{t / 'nowhere'}: source does not exist; pass --source"
+    if name == "empty_source":
+        return ["data", "prepare", "--source", "", *out], "--source: an empty path was given; pass --source"
+    if name == "folder_without_mocap":
+        (t / "empty").mkdir()
+        return ["data", "prepare", "--source", str(t / "empty"), *out], f"{t / 'empty'}: no motion files"
+    if name == "split_not_yaml":
+        (t / "split.yaml").write_text("train: [a, b\nval: c\n")
+        return ["data", "prepare", "--source", str(good), "--split", str(t / "split.yaml"), *out], f"{t / 'split.yaml'}: not valid YAML at line"
+    if name == "split_a_list":
+        (t / "split.yaml").write_text("- train\n- test\n")
+        return ["data", "prepare", "--source", str(good), "--split", str(t / "split.yaml"), *out], "a split file is a mapping"
+    if name == "split_unknown_key":
+        (t / "split.yaml").write_text("default: train\ntset: [walk]\n")
+        return ["data", "prepare", "--source", str(good), "--split", str(t / "split.yaml"), *out], "unknown key(s) ['tset']"
+    if name == "split_missing":
+        return ["data", "prepare", "--source", str(good), "--split", str(t / "no.yaml"), *out], f"{t / 'no.yaml'}: cannot read the split file"
+    if name == "output_under_a_file":
+        (t / "file").write_text("x")
+        return ["data", "prepare", "--source", str(good), "--out", str(t / "file" / "cache")], f"{t / 'file' / 'cache'}: cannot write the cache folder"
+    if name == "negative_fps":
+        return ["data", "prepare", "--source", str(good), "--fps", "-30", *out], "--fps: must be a positive number"
+    if name == "bad_all_split":
+        return ["data", "prepare", "--source", str(good), "--all-split", "tests", *out], "--all-split: must be one of train, val, test"
+    if name == "bad_mapping":
+        (t / "map.yaml").write_text("name: x\njoints: {pelvis: Hips}\n")
+        return ["data", "prepare", "--source", str(good), "--mapping", str(t / "map.yaml"), *out], "mapping must name exactly the 22 joints"
+    if name in ("info_corrupt_manifest", "info_foreign_manifest"):
+        (t / "cache").mkdir()
+        (t / "cache" / "manifest.json").write_text("{not json" if name == "info_corrupt_manifest" else '{"takes": 3}')
+        return ["data", "info", "--cache", str(t / "cache")], f"{t / 'cache' / 'manifest.json'}: not a"
+    raise AssertionError(name)
+
+
+CLI_CASES = [
+    "corrupt_zip", "zip_without_mocap", "unknown_unit", "missing_source", "empty_source", "folder_without_mocap",
+    "split_not_yaml", "split_a_list", "split_unknown_key", "split_missing", "output_under_a_file", "negative_fps",
+    "bad_all_split", "bad_mapping", "info_corrupt_manifest", "info_foreign_manifest",
+]
+
+
+@pytest.mark.parametrize("case", CLI_CASES)
+def test_data_command_faults_end_in_one_line(case: str, tmp_path: Path, capsys) -> None:
+    from had_lightning import cli
+
+    argv, words = _cli_case(case, tmp_path)
+    before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
+    code = cli.main(argv)
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("error: "), captured.err
+    assert words in lines[0], lines[0]
+    assert sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*")) == before  # nothing (half-)written
+
+
+def test_a_read_only_cache_folder(tmp_path: Path, capsys) -> None:
+    """chmod 555: refused before any conversion (skipped as root, who may write anyway)."""
+    import os
+
+    from had_lightning import cli
+
+    if os.geteuid() == 0:
+        pytest.skip("root writes into a read-only folder; output_under_a_file covers the refusal")
+    (tmp_path / "src").mkdir()
+    (tmp_path / "src" / "walk.bvh").write_text(GOOD_BVH)
+    (tmp_path / "cache").mkdir(mode=0o555)
+    code = cli.main(["data", "prepare", "--source", str(tmp_path / "src"), "--out", str(tmp_path / "cache")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "cannot write the cache folder" in err[0]

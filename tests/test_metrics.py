@@ -25,6 +25,7 @@ from had_lightning.metrics import (
     LowerJitter,
     LowerPE,
     ProtocolMetrics,
+    Rot6dConversion,
     RootPE,
     UpperJitter,
     UpperPE,
@@ -380,3 +381,48 @@ def test_metric_tensors_match_floats():
     seq = _sequences(rng, [14])[0]
     tensors, floats = protocol_metric_tensors(*seq), protocol_metrics(*seq)
     assert all(float(tensors[k]) == floats[k] for k in METRIC_KEYS)
+
+
+# --- MPJRE on network-like (noisy, non-orthonormal) 6D ---------------------------------
+
+
+def numpy_mpjre_raw(pred_6d: np.ndarray, gt_6d: np.ndarray) -> float:
+    """protocol.md's MPJRE in numpy: raw matrices [a, b, a x b] (no re-orthonormalising),
+    torchgeometry's axis-angle, component differences wrapped into [-pi, pi], joints 1..21."""
+    body = list(range(1, 22))
+
+    def rotvec(six):
+        flat = six[:, body].reshape(-1, 6)
+        return torchgeometry_rule(_raw_matrices(flat)).reshape(six.shape[0], len(body), 3)
+
+    d = rotvec(gt_6d) - rotvec(pred_6d)
+    d = np.where(d > np.pi, d - 2 * np.pi, d)
+    d = np.where(d < -np.pi, d + 2 * np.pi, d)
+    return float(np.abs(d).mean() * 180 / np.pi)
+
+
+def noisy_rot6d(rng: np.random.Generator, shape: tuple[int, ...], scale: float = 0.15) -> torch.Tensor:
+    """(*shape, 6) what a network outputs: a rotation's 6D plus noise (columns neither unit nor orthogonal)."""
+    return random_rot6d(rng, shape) + torch.from_numpy(rng.normal(scale=scale, size=(*shape, 6)))
+
+
+@pytest.mark.parametrize("seed", [30, 31])
+def test_mpjre_of_noisy_6d_is_the_raw_rule_of_an_independent_reference(seed):
+    """Gram-Schmidt before the axis-angle (a proper rotation, then any method) gives other
+    numbers on network output; the protocol's MPJRE does not re-orthonormalise."""
+    rng = np.random.default_rng(seed)
+    num_frames = 25
+    gt_6d, pred_6d = random_rot6d(rng, (num_frames, 22)), noisy_rot6d(rng, (num_frames, 22))
+    expected = numpy_mpjre_raw(pred_6d.numpy(), gt_6d.numpy())
+    positions = random_positions(rng, num_frames)
+    assert protocol_metrics(positions, positions, pred_6d, gt_6d)["mpjre"] == pytest.approx(expected, abs=1e-9)
+    assert float(mpjre(pred_6d, gt_6d)) == pytest.approx(expected, abs=1e-9)
+    # the class, fed two sequences of 7 and 18 frames in one padded batch: the mean of their values
+    parts = [slice(0, 7), slice(7, num_frames)]
+    metric = MPJRE()
+    metric.update(_pad([pred_6d[p] for p in parts], 18), _pad([gt_6d[p] for p in parts], 18), lengths=torch.tensor([7, 18]))
+    per_sequence = [numpy_mpjre_raw(pred_6d[p].numpy(), gt_6d[p].numpy()) for p in parts]
+    assert float(metric.compute()) == pytest.approx(sum(per_sequence) / 2, abs=1e-9)
+    # ... and the test can tell the two rules apart at this noise level:
+    gram_schmidt = float(mpjre(pred_6d, gt_6d, conversion=Rot6dConversion.gram_schmidt))
+    assert abs(gram_schmidt - expected) > 0.1  # degrees, against the 1e-9 above

@@ -26,7 +26,9 @@ from had_lightning.models import (
     HANConfig,
     HANOutput,
     HeadKind,
+    HMRPartition,
     ModelKind,
+    TFPUpsample,
     TimestepEmbedder,
     build_model,
     parameter_table,
@@ -147,6 +149,40 @@ def test_tfp_handles_frames_not_divisible_by_the_scale():
     assert tfp(f, torch.randn(B, SMALL.latent_dim)).shape == f.shape
 
 
+def test_tfp_interp_upsampling_is_linear_interpolation_then_a_per_frame_mlp():
+    """interp_mlp: a constant low-rate feature stays constant over time after Up (a per-frame
+    map of a linear interpolation), and a frame's output depends only on its neighbours."""
+    torch.manual_seed(0)
+    tfp = TemporalFeaturePyramid(replace(SMALL, tfp_upsample=TFPUpsample.interp_mlp))
+    up = tfp.upsample[0]
+    assert up[0].in_features == SMALL.latent_dim  # over features, not over frames
+    const = torch.ones(B, 5, SMALL.latent_dim) * torch.randn(1, 1, SMALL.latent_dim)
+    high = tfp._up(up, const)  # (B, N, D)
+    assert high.shape == (B, N, SMALL.latent_dim)
+    assert torch.allclose(high, high[:, :1].expand_as(high), atol=1e-6)
+    ramp = torch.linspace(0, 1, 5)[None, :, None].expand(B, 5, SMALL.latent_dim)
+    expected = torch.nn.functional.interpolate(ramp.transpose(1, 2), size=N, mode="linear").transpose(1, 2)
+    assert torch.allclose(tfp._up(up, ramp), up(expected), atol=1e-6)
+    # time_mlp mixes every low-rate frame into every output frame; interp_mlp only neighbours
+    probe = ramp.clone()
+    probe[:, 0] += 1.0
+    changed = (tfp._up(up, probe) - tfp._up(up, ramp)).abs().amax(dim=(0, 2)) > 1e-7
+    assert changed[:3].all() and not changed[-3:].any()
+
+
+def test_hmr_without_partition_refines_the_whole_body_at_once():
+    torch.manual_seed(0)
+    hmr = HierarchicalMotionRefinement(replace(SMALL, hmr_partition=HMRPartition.none))
+    assert hmr.parts == ("body",) and hmr.body_fc.out_features == MOTION_DIM
+    coarse, emb = torch.randn(B, N, MOTION_DIM), torch.randn(B, SMALL.latent_dim)
+    base = hmr(coarse, emb)
+    probe = torch.tensor(joint_feature_index(LEGS))
+    moved = coarse.clone()
+    moved[..., probe] += 1.0  # a leg change reaches the torso: no hierarchy
+    idx = joint_feature_index(TORSO)
+    assert not torch.allclose(hmr(moved, emb)[..., idx], base[..., idx])
+
+
 def test_time_conv_fixes_the_frame_count():
     model = small()
     with pytest.raises(ValueError, match="frames"):
@@ -224,7 +260,7 @@ def test_paper_size_forward_runs():
     assert build_model(ModelKind.han)(x, t, c).final.shape == (1, 196, MOTION_DIM)
 
 
-@pytest.mark.parametrize("enum", [ModelKind, HeadKind])
+@pytest.mark.parametrize("enum", [ModelKind, HeadKind, TFPUpsample, HMRPartition])
 def test_choice_enums_are_str_with_names_equal_to_values(enum: type[Enum]):
     for member in enum:
         assert isinstance(member, str) and member.name == member.value

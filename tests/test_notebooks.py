@@ -67,3 +67,34 @@ def test_notebook_runs(name, sources, monkeypatch):
     for source in notebook.cells:  # the notebooks call the package; they hold no logic of their own
         if source.cell_type == "code":
             assert "def " not in source.source and "class " not in source.source
+
+
+RESULTS = NOTEBOOKS.parent / "results"
+
+
+@pytest.mark.parametrize("name", ["table1", "table2", "table3", "table4", "table5"])
+def test_written_tables_read_back_as_they_were_written(name):
+    from had_lightning.sweeps import tables
+
+    for split in ("test", "val"):
+        csv = RESULTS / (f"{name}.csv" if split == "test" else f"{name}_{split}.csv")
+        if not csv.exists():
+            continue
+        table = tables.build(name, RESULTS, split=split)
+        assert table.to_csv().splitlines() == csv.read_text().splitlines()
+        assert table.title == csv.with_suffix(".md").read_text().splitlines()[0].strip("*")
+        assert any(row.n for row in table.rows)
+
+
+@pytest.mark.parametrize("name", ["table1", "table2", "table3", "table4", "table5"])
+def test_committed_notebooks_show_the_committed_results(name):
+    """The notebooks are committed with their outputs (GitHub shows them): those outputs are
+    the committed results/ tables, and each has its figure. After new results: ``make notebooks``."""
+    from had_lightning.sweeps import tables
+
+    notebook = nbformat.read(NOTEBOOKS / f"{name}.ipynb", as_version=4)
+    outputs = [o for cell in notebook.cells if cell.cell_type == "code" for o in cell.outputs]
+    assert outputs and not [o for o in outputs if o.output_type == "error"]
+    shown = [o.get("data", {}).get("text/markdown", "") for o in outputs]
+    assert tables.build(name, RESULTS).to_markdown() in shown  # the committed table, as it is now
+    assert any("image/png" in o.get("data", {}) for o in outputs)

@@ -7,6 +7,7 @@ under test is the launcher: K worker processes on one study, heartbeats, retries
 from __future__ import annotations
 
 import glob
+import re
 import os
 import shutil
 import signal
@@ -17,6 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import optuna
 import pytest
 from optuna.trial import TrialState
@@ -224,3 +226,116 @@ def test_only_narrows_a_grid_sweep_for_its_workers_too(tmp_path):
     assert state.left == 0 and study.study_name == part.name
     done = {(t.params["sampler.phases"], t.params["seed"]) for t in study.trials if t.state is TrialState.COMPLETE}
     assert done == {("had", 2), ("amr_only", 2)}
+
+
+# ---- faults: one line, exit 2, nothing written --------------------------------------------
+def _closed_port_url() -> str:
+    return f"postgresql+psycopg2://postgres@127.0.0.1:{_free_port()}/postgres"  # nothing listens there
+
+
+FAULTS = {
+    # case: (sweep file text or None for a good one, storage URL or None, what the line says)
+    "malformed_yaml": ("name: s\nkind: [synthetic\n", None, r"not valid YAML at line 3"),
+    "not_a_mapping": ("- name: s\n- kind: synthetic\n", None, r"a sweep file is a mapping"),
+    "seeds_not_a_list": ("name: s\nkind: synthetic\nseeds: abc\n", None, r"seeds: want a list"),
+    "seed_not_a_number": ("name: s\nkind: synthetic\nseeds: [1, x]\n", None, r"seeds: 'x' is not an integer"),
+    "binary_file": (b"\xff\xfe\x00name", None, r"cannot read it as text"),
+    "postgres_closed_port": (None, "closed", r"storage postgresql\+psycopg2://postgres@127\.0\.0\.1:\d+/postgres: "
+                                             r"cannot open it: .*(refused|failed)"),
+    "unknown_scheme": (None, "foo://host/db", r"storage foo://host/db: unknown scheme 'foo'"),
+    "password_hidden": (None, "mysql+nodriver://u:secret@127.0.0.1/db", r"u:\*\*\*@"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(FAULTS))
+def test_sweep_faults_end_in_one_line(case, tmp_path, capsys):
+    from had_lightning.cli import main as cli_main
+
+    text, url, said = FAULTS[case]
+    spec_file = synthetic_sweep(tmp_path, phases=("had",), seeds=(1,))
+    if text is not None:
+        spec_file = tmp_path / "bad.yaml"
+        spec_file.write_bytes(text if isinstance(text, bytes) else text.encode())
+    args = [str(spec_file), "--root", str(tmp_path / "runs")]
+    args += ["--storage", _closed_port_url() if url == "closed" else (url or f"sqlite:///{tmp_path / 's.db'}")]
+    assert cli_main(["sweep", *args]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and err.startswith("error: "), err
+    assert re.search(said, err), err
+    assert "secret" not in err and "Traceback" not in err
+    assert not (tmp_path / "runs").exists() and not (tmp_path / "s.db").exists()  # nothing half-made
+
+
+def test_bare_postgresql_url_names_the_missing_driver(capsys, tmp_path):
+    """SQLAlchemy 2.1 reads ``postgresql://`` as psycopg 3, which is not a dependency: one line
+    saying so and naming the form that works (the one the README documents)."""
+    pytest.importorskip("sqlalchemy")
+    try:
+        import psycopg  # noqa: F401
+        pytest.skip("psycopg 3 is installed here: the bare form works")
+    except ImportError:
+        pass
+    from had_lightning.sweeps.launch import StorageError
+
+    with pytest.raises(StorageError, match=r"driver 'psycopg' is not installed.*postgresql\+psycopg2://"):
+        open_storage(f"postgresql://postgres@127.0.0.1:{_free_port()}/postgres")
+
+
+def test_sqlite_storage_in_a_read_only_folder(tmp_path):
+    """Root writes into any folder whatever its mode: as root the folder is a read-only tmpfs
+    mounted over it in a mount namespace of the sweep's own (``unshare -m``); else chmod 555."""
+    spec_file = synthetic_sweep(tmp_path, phases=("had",), seeds=(1,))
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    url = f"sqlite:///{locked / 's.db'}"
+    cmd = [sys.executable, "-m", "had_lightning", "sweep", str(spec_file), "--storage", url, "--root",
+           str(tmp_path / "runs")]
+    if os.geteuid() == 0:
+        probe = subprocess.run(["unshare", "-m", "true"], capture_output=True)
+        if probe.returncode != 0:
+            pytest.skip(f"root without mount namespaces ({probe.stderr.decode().strip()}): no read-only folder")
+        cmd = ["unshare", "-m", "sh", "-c", f'mount -t tmpfs -o ro tmpfs "{locked}" && exec "$@"', "sh", *cmd]
+    else:
+        locked.chmod(0o555)
+    proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True)
+    locked.chmod(0o755)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert proc.stderr.splitlines() == [f"error: storage {url}: {locked} is not writable"]
+    assert not list(locked.iterdir()) and not (tmp_path / "runs").exists()
+
+
+# ---- what a sweep shows: progress, dashboard columns, Optuna's figures ---------------------
+def test_sweep_shows_progress_metric_columns_and_figures(tmp_path, capsys):
+    """A TPE sweep through the command: a progress line per trial (done/needed, best so far),
+    each metric a user attribute, and Optuna's three figures as PNGs beside the trials."""
+    from PIL import Image
+
+    from had_lightning.cli import main as cli_main
+    from had_lightning.sweeps.paper import METRICS
+
+    spec_file = tmp_path / "search.yaml"
+    spec_file.write_text("name: search\nkind: synthetic\nsampler: tpe\nn_trials: 4\nseeds: [1]\nsplits: [val, test]\n"
+                         "pruner: median\nspace:\n  sampler.eta: {low: 0.0, high: 1.0}\n"
+                         "  sampler.steps: {low: 2, high: 20, int: true}\n")
+    url = f"sqlite:///{tmp_path / 's.db'}"
+    assert cli_main(["sweep", str(spec_file), "--storage", url, "--root", str(tmp_path / "runs")]) == 0
+    out = capsys.readouterr().out
+    study = optuna.load_study(study_name="search", storage=url)
+    lines = [line for line in out.splitlines() if line.startswith("[search] ")]
+    assert [line.split(" trials done")[0] for line in lines] == [f"[search] {i}/4" for i in range(1, 5)]
+    best_after = [min(t.value for t in study.trials[: i + 1]) for i in range(4)]
+    for line, best in zip(lines, best_after):  # the best so far, as it was after each trial
+        assert f"best mpjpe {best:.4g} (trial #" in line
+    for t in study.trials:
+        (record,) = t.user_attrs["records"]
+        for split in ("val", "test"):
+            for metric in METRICS:
+                assert t.user_attrs[f"{split}/{metric}"] == record["metrics"][split][record["method"]][metric]
+        assert t.user_attrs["val/mpjpe"] == t.value
+    plots = tmp_path / "runs" / "plots"
+    names = sorted(p.name for p in plots.iterdir())
+    assert names == ["intermediate_values.png", "optimization_history.png", "param_importances.png"]
+    for name in names:
+        with Image.open(plots / name) as image:
+            assert image.size[0] > 400 and len(np.unique(np.asarray(image.convert("L")))) > 10  # a drawn figure
+    assert f"figures: {plots / 'intermediate_values.png'}" in out or "figures: " in out

@@ -270,17 +270,43 @@ def test_evaluate_sweep_table3_scores_each_plan_without_training(had_checkpoint,
         sum(r["value"] for r in records if r["method"] == "had") / 2)
 
 
-def test_evaluate_sweep_table4_settings_change_the_numbers(had_checkpoint, tmp_path):
-    spec = only(load_spec("table4_pmr_steps"), "row", "share25_r2", "share25_r5", "share75_r8")
+def test_evaluate_sweep_table4_settings_change_the_numbers(had_checkpoint, tmp_path, monkeypatch):
+    """Rows that change the PMR share alone (25 % vs 75 % at R = 8) and R alone (R = 2 vs 8 at
+    25 %): each gives other numbers, and each sampling calls the denoisers 2 Rp + Ra times."""
+    import had_lightning.training.module as module_file
+    from had_lightning.diffusion import composite_sample
+
+    calls: list[tuple[int, int]] = []  # (R, denoiser calls) of each composite_sample
+
+    def counting(denoisers, *args, **kwargs):
+        count = [0]
+
+        def counted(net):
+            def call(*a, **k):
+                count[0] += 1
+                return net(*a, **k)
+            return call
+
+        out = composite_sample({k: counted(v) for k, v in denoisers.items()}, *args, **kwargs)
+        config = args[2] if len(args) > 2 else kwargs["config"]
+        calls.append((config.steps, count[0]))
+        return out
+
+    monkeypatch.setattr(module_file, "composite_sample", counting)
+    spec = only(load_spec("table4_pmr_steps"), "row", "share25_r2", "share25_r8", "share75_r8")
     spec = replace(spec, checkpoint=str(had_checkpoint), seeds=[1234], splits=["test"])
     quiet_optuna()
     study, state = launch(spec, f"journal:{tmp_path / 't4.log'}", root=tmp_path / "runs")
     assert state.left == 0
     table = tables.build("table4", tmp_path / "runs")
-    r2, r5, r8 = table.row("0.25/2"), table.row("0.25/5"), table.row("0.75/8")
-    assert r2.n == r5.n == r8.n == 1 and table.row("0.25/1000").n == 0
-    assert r2.ours["mpjpe"].mean != r5.ours["mpjpe"].mean != r8.ours["mpjpe"].mean
+    r2, r8, s75 = table.row("0.25/2"), table.row("0.25/8"), table.row("0.75/8")
+    assert r2.n == r8.n == s75.n == 1 and table.row("0.25/1000").n == 0
+    assert r8.ours["mpjpe"].mean != s75.ours["mpjpe"].mean  # the share alone changes the numbers
+    assert r2.ours["mpjpe"].mean != r8.ours["mpjpe"].mean  # R alone does
     assert r2.marks == {"PMR": "25%", "R": "2"} and r2.paper["mpjpe"] == 3.68
+    # Rp = floor(share R + 0.5): 25 % of 2 -> 1, of 8 -> 2, 75 % of 8 -> 6; calls = 2 Rp + (R - Rp)
+    # every sampling of a row (each batch of windows) calls the denoisers 2 Rp + Ra times
+    assert {(steps, n) for steps, n in calls} == {(2, 2 * 1 + 1), (8, 2 * 2 + 6), (8, 2 * 6 + 2)}, calls
 
 
 def test_evaluate_sweep_on_a_subset_of_takes_has_rows_of_its_own(had_checkpoint, tmp_path):
@@ -306,7 +332,7 @@ def test_evaluate_sweep_on_a_subset_of_takes_has_rows_of_its_own(had_checkpoint,
 
 def test_table1_from_run_folders(had_checkpoint):
     run = had_checkpoint.parents[1]
-    assert cli_main(["test", "--run", str(run)]) == 0
+    assert cli_main(["test", "--run", str(run), "--out", str(run)]) == 0  # test writes only where told
     table = tables.build("table1", [run])
     assert table.row("had").n == 1 and table.row("agrol").n == 0 and table.row("GT").ours["jitter"] is not None
     assert table.row("LoBSTr").paper["mpjpe"] == 9.02
@@ -356,3 +382,52 @@ def test_an_evaluate_study_refuses_a_changed_checkpoint(had_checkpoint, tmp_path
     torch.save(data, ckpt)
     with pytest.raises(ValueError, match="changed since study"):
         open_study(spec, storage)
+
+
+def test_a_retried_train_trial_resumes_in_its_run_folder(small_cache, tmp_path, monkeypatch):
+    """A trial whose worker dies mid-training (here: its fit stops after epoch 0, the trial left
+    RUNNING as a killed worker leaves it) is failed and queued again with the same params; the
+    retry runs in the same run folder and its fit starts from the saved epoch, not from 0."""
+    import lightning as L
+
+    import had_lightning.training.run as run_file
+    from had_lightning.sweeps.launch import fail_running, open_storage, open_study, work
+
+    class Died(Exception):
+        pass
+
+    starts: list[int] = []
+
+    class Watch(L.Callback):
+        def __init__(self, die_at: int | None):
+            self.die_at = die_at
+
+        def on_train_start(self, trainer, pl_module):
+            starts.append(trainer.current_epoch)
+
+        def on_train_epoch_start(self, trainer, pl_module):
+            if trainer.current_epoch == self.die_at:  # epoch 0 and its last.ckpt are done
+                raise Died()
+
+    real_fit, die_at = run_file.fit, [1]
+    monkeypatch.setattr(run_file, "fit", lambda cfg, callbacks=(): real_fit(cfg, [*callbacks, Watch(die_at.pop())]))
+    spec = replace(only(load_spec("table2_components"), "row", "lsm"), seeds=[0])
+    extra = tiny(small_cache, "train.max_epochs=2", "eval.every_n_epochs=1", "data.samples_per_epoch=16")
+    storage = open_storage(f"journal:{tmp_path / 'j.log'}")
+    quiet_optuna()
+    study = open_study(spec, storage, extra=extra)
+    dying = study.ask()
+    with pytest.raises(Died):  # the worker "dies": nobody tells the study
+        Objective(spec, tmp_path / "runs", extra)(dying)
+    (folder,) = [p for p in (tmp_path / "runs").iterdir() if p.is_dir()]
+    assert (folder / "checkpoints" / "last.ckpt").exists() and starts == [0]
+    assert fail_running(study, storage) == [dying.number]  # what a stale heartbeat does
+    die_at.append(None)
+    state = work(spec, study, tmp_path / "runs", extra, heartbeat=False)
+    assert state.left == 0
+    retry = study.trials[-1]
+    assert retry.state is TrialState.COMPLETE and retry.system_attrs["failed_trial"] == dying.number
+    (record,) = retry.user_attrs["records"]
+    assert Path(record["folder"]) == folder and starts == [0, 1]  # same folder, resumed at epoch 1
+    epochs = [json.loads(line)["epoch"] for line in (folder / "val_history.jsonl").read_text().splitlines()]
+    assert epochs == sorted(set(epochs)) and epochs[-1] == 1  # one history, no duplicates

@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
+import lightning as L
 import pytest
 import torch
 
@@ -35,9 +36,13 @@ def tiny(cache: Path, run_dir: Path, *extra: str) -> list[str]:
 
 
 def run_fit(overrides: list[str]) -> Path:
+    return run_fit_with(overrides, [])
+
+
+def run_fit_with(overrides: list[str], callbacks: list) -> Path:
     from had_lightning.training.run import fit
 
-    return fit(load_config([], overrides))
+    return fit(load_config([], overrides), callbacks=callbacks)
 
 
 def val_metric(run_dir: Path, key: str) -> list[float]:
@@ -61,20 +66,47 @@ def test_fit_writes_run_folder_and_logs_every_method(had_run):
         for key in ("mpjpe", "jitter", "mpjre"):
             values = val_metric(had_run, f"val/{method}/{key}")
             assert len(values) == 2 and all(math.isfinite(v) and v > 0 for v in values), (method, key, values)
+            assert values[0] != values[1], (method, key)  # the networks changed between the validations
     table = (had_run / "val_metrics.md").read_text()
     assert "| had |" in table and "| mean pose |" in table and "| GT |" in table
+    history = [json.loads(line) for line in (had_run / "val_history.jsonl").read_text().splitlines()]
+    assert [(r["epoch"], r["step"]) for r in history] == [(0, 4), (1, 8)]
+    figure = had_run / "training_curve.png"
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and figure.stat().st_size > 10_000
 
 
-def test_test_command_writes_protocol_metrics(had_run, prepared_cache):
-    assert cli_main(["test", "--run", str(had_run)]) == 0
-    metrics = json.loads((had_run / "metrics.json").read_text())
+def test_config_yaml_and_checkpoint_hold_no_absolute_paths_of_the_project(had_run):
+    import yaml
+
+    from had_lightning.config import MOCAP_MARK, from_container
+
+    saved = yaml.safe_load((had_run / "config.yaml").read_text())
+    stored = torch.load(had_run / "checkpoints" / "best.ckpt", weights_only=True)["hyper_parameters"]["config"]
+    for tree in (saved, stored):
+        assert tree["data"]["sources"] == [MOCAP_MARK]
+        assert tree["data"]["split"] == "configs/data/splits/bundled.yaml"
+        # tmp folders are outside the project: they stay absolute
+        assert tree["run_dir"] == str(had_run) and Path(tree["data"]["cache_dir"]).is_absolute()
+        cfg = from_container(tree)
+        assert cfg.data.split == str(REPO / "configs/data/splits/bundled.yaml")
+
+
+def test_test_command_writes_protocol_metrics(had_run, prepared_cache, tmp_path, capsys):
+    # Without --out the run folder is not touched: the table is printed.
+    assert cli_main(["test", "--run", str(had_run), "--quiet"]) == 0
+    assert not (had_run / "metrics.json").exists() and "| had |" in capsys.readouterr().out
+    out = tmp_path / "tables"
+    assert cli_main(["test", "--run", str(had_run), "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "test had" in err and "take" in err  # the per-take progress bar
+    metrics = json.loads((out / "metrics.json").read_text())
     assert set(metrics) == {"had", "han_sp", "han_ap", "pmr_only", "amr_only", "mean pose", "GT"}
     for method, values in metrics.items():
         assert list(values) == list(METRIC_KEYS), method
     gt = metrics["GT"]
     assert all(gt[k] == 0 for k in METRIC_KEYS if "jitter" not in k)
     assert gt["jitter"] == pytest.approx(metrics["had"]["gt_jitter"])
-    assert "| had |" in (had_run / "metrics.md").read_text()
+    assert "| had |" in (out / "metrics.md").read_text()
 
 
 def test_same_seed_same_numbers(had_run, prepared_cache, tmp_path):
@@ -97,47 +129,140 @@ def test_checkpoint_of_another_config_fails_clearly(had_run, tmp_path, capsys):
     assert len(err) == 1 and err[0].startswith("error:") and "latent_width" in err[0]
 
 
+class InitialWeights(L.Callback):
+    """The module's weights when training starts (a copy), to see what training changed."""
+
+    def on_train_start(self, trainer, pl_module):
+        self.state = {k: v.detach().clone() for k, v in pl_module.state_dict().items()}
+
+    def largest_change(self, run_dir: Path) -> float:
+        final = torch.load(run_dir / "checkpoints" / "last.ckpt", weights_only=True)["state_dict"]
+        return max((final[k].double() - v.double()).abs().max().item() for k, v in self.state.items())
+
+
 @pytest.mark.parametrize("method", ["agrol", "agrol_mlp", "avatarposer"])
 def test_baselines_train_and_validate(method, prepared_cache, tmp_path):
-    run = run_fit(tiny(prepared_cache, tmp_path, f"experiment={method}", "train.max_epochs=1",
-                       "data.batch_size=16", "train.optim.decay_every=0"))
+    initial = InitialWeights()
+    run = run_fit_with(tiny(prepared_cache, tmp_path, f"experiment={method}", "train.max_epochs=1",
+                            "data.batch_size=16", "train.optim.decay_every=0"), [initial])
     values = val_metric(run, f"val/{method}/mpjpe")
     assert len(values) == 1 and math.isfinite(values[0])
+    assert initial.largest_change(run) > 1e-5  # 4 Adam steps of lr 3e-4 moved the weights
 
 
-def _fit_subprocess(overrides: list[str]) -> subprocess.Popen:
+def test_training_lowers_the_loss_and_moves_the_weights(prepared_cache, tmp_path):
+    # Four steps (one epoch of 4 batches) of lr 1e-3, fp32. With lr 0 every assert below fails.
+    from torch.utils.data import default_collate
+
+    from had_lightning.data.dataset import CropDataset, MotionCache
+    from had_lightning.evaluation import evaluate
+    from had_lightning.training.run import load_module
+
+    initial = InitialWeights()
+    run = run_fit_with(tiny(prepared_cache, tmp_path / "run", "train.max_epochs=1", "train.optim.lr=1e-3",
+                            "train.precision=32-true"), [initial])
+    assert initial.largest_change(run) > 1e-3  # Adam moves a weight by up to ~lr a step
+
+    module = load_module(run / "checkpoints" / "last.ckpt")
+    cache = MotionCache(prepared_cache)
+    # A fixed batch of training crops, with its own diffusion steps and noise (seeded per sample).
+    crops = CropDataset(cache.split_features("train"), 48, 32, seed=99)
+    batch = default_collate([crops[i] for i in range(len(crops))])
+    val = cache.split_features("val")[:2]
+
+    def loss_and_val_mpjpe():
+        with torch.no_grad():
+            loss = float(sum(module._diffusion_losses(batch).values()))
+        mpjpe = evaluate(module.predictor("had"), val, cache.offsets, window=48, batch_size=32).mean["mpjpe"]
+        return loss, mpjpe
+
+    trained = loss_and_val_mpjpe()
+    module.load_state_dict(initial.state)
+    untrained = loss_and_val_mpjpe()
+    assert trained[0] < 0.98 * untrained[0], (trained, untrained)  # measured: 8.67 -> 8.33
+    assert abs(trained[1] - untrained[1]) > 0.02 * untrained[1], (trained, untrained)  # val MPJPE moved
+    assert val_metric(run, "val/had/mpjpe")[-1] == pytest.approx(trained[1], rel=1e-9)
+
+
+def _fit_subprocess(overrides: list[str], kill_at_step: int | None = None) -> subprocess.Popen:
+    """``fit`` in a new process; with ``kill_at_step``, it SIGKILLs itself (kill -9, no clean-up
+    of any kind) at that step's end, before any checkpoint of that step is written."""
     env = dict(os.environ, WANDB_MODE="disabled", WANDB_SILENT="true", PYTHONUNBUFFERED="1")
-    return subprocess.Popen([sys.executable, "-m", "had_lightning", "fit", *overrides], cwd=REPO, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    if kill_at_step is None:
+        command = [sys.executable, "-m", "had_lightning", "fit", *overrides]
+    else:
+        command = [sys.executable, "-c", KILLED_FIT, str(kill_at_step), *overrides]
+    return subprocess.Popen(command, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-def test_resume_after_kill_ends_at_the_same_metrics(prepared_cache, tmp_path):
-    # Long enough epochs (~seconds) that a kill just after the first last.ckpt lands mid-epoch.
-    args = ["train.max_epochs=2", "data.samples_per_epoch=1024", "eval.every_n_epochs=2"]
-    straight = run_fit(tiny(prepared_cache, tmp_path / "straight", *args))
+KILLED_FIT = """
+import os, signal, sys
+import lightning as L
+from had_lightning.config import load_config
+from had_lightning.training.run import fit
 
+class KillAt(L.Callback):
+    def on_train_batch_end(self, trainer, *args):
+        if trainer.global_step == int(sys.argv[1]):
+            os.kill(os.getpid(), signal.SIGKILL)
+
+fit(load_config([], sys.argv[2:]), callbacks=[KillAt()])
+"""
+
+
+class FirstBatch(L.Callback):
+    """Where a (resumed) fit starts: epoch, step and the crops' epoch at its first batch."""
+
+    def __init__(self):
+        self.seen, self.batches = None, 0
+
+    def on_train_batch_start(self, trainer, pl_module, batch, batch_idx):
+        if self.seen is None:
+            self.seen = (trainer.current_epoch, trainer.global_step, batch_idx, trainer.datamodule.train_set.epoch)
+        self.batches += 1
+
+
+def _logged_steps(run_dir: Path, key: str = "train/loss_step") -> list[int]:
+    with open(run_dir / "logs" / "metrics.csv", newline="") as f:
+        return [int(row["step"]) for row in csv.DictReader(f) if row.get(key)]
+
+
+def test_resume_after_kill_mid_training_continues_from_the_saved_step(prepared_cache, tmp_path):
+    # 3 epochs of 4 steps; last.ckpt at every epoch's end and every 3 steps (3, 4, 6, 8, 9, 12).
+    # The process kills itself (SIGKILL) at step 7: the newest last.ckpt is step 6, inside epoch 1.
+    args = ["train.max_epochs=3", "data.samples_per_epoch=64", "data.batch_size=16", "eval.every_n_epochs=1",
+            "train.checkpoint_every_n_steps=3"]
     killed_dir = tmp_path / "killed"
-    proc = _fit_subprocess(tiny(prepared_cache, killed_dir, *args))
+    proc = _fit_subprocess(tiny(prepared_cache, killed_dir, *args), kill_at_step=7)
+    out, _ = proc.communicate(timeout=300)
+    assert proc.returncode == -signal.SIGKILL, out[-3000:]
     last = killed_dir / "checkpoints" / "last.ckpt"
-    deadline = time.time() + 240
-    while not last.exists() and time.time() < deadline and proc.poll() is None:
-        time.sleep(0.05)
-    time.sleep(0.3)  # into the next epoch
-    assert proc.poll() is None, "the run ended before it could be killed mid-epoch"
-    proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=30)
-    assert not (killed_dir / "val_metrics.md").exists()
+    assert last.exists(), "no last.ckpt written before the end of training"
+    saved = torch.load(last, weights_only=True)
+    assert (saved["epoch"], saved["global_step"]) == (1, 6)  # mid-training: 12 steps in all
+    assert not (killed_dir / "val_metrics.md").exists()  # the killed run did not finish
+    assert [r["epoch"] for r in map(json.loads, (killed_dir / "val_history.jsonl").read_text().splitlines())] == [0]
 
-    resumed = _fit_subprocess(tiny(prepared_cache, killed_dir, *args))
-    out, _ = resumed.communicate(timeout=300)
-    assert resumed.returncode == 0, out[-3000:]
-    for key in ("val/had/mpjpe", "val/han_sp/jitter", "val/han_ap/mpjre"):
-        assert val_metric(killed_dir, key)[-1] == pytest.approx(val_metric(straight, key)[-1], rel=1e-6), key
+    first = FirstBatch()
+    resumed = run_fit_with(tiny(prepared_cache, killed_dir, *args), [first])
+    assert first.seen == (1, 6, 2, 1)  # epoch 1, step 6, its third batch, epoch 1's crops
+    assert first.batches == 6  # steps 7..12 only
+
+    straight = run_fit(tiny(prepared_cache, tmp_path / "straight", *args))
+    assert (resumed / "val_history.jsonl").read_text() == (straight / "val_history.jsonl").read_text()
+    assert len(set(val_metric(resumed, "val/had/mpjpe"))) == 3  # it learnt: each epoch's validation differs
+    ours = torch.load(resumed / "checkpoints" / "last.ckpt", weights_only=True)["state_dict"]
+    theirs = torch.load(straight / "checkpoints" / "last.ckpt", weights_only=True)["state_dict"]
+    assert ours.keys() == theirs.keys() and all(torch.equal(ours[k], theirs[k]) for k in ours)
+    # One log history: every step logged once, as in the uninterrupted run.
+    assert _logged_steps(resumed) == _logged_steps(straight)
 
 
 def test_ddp_on_two_cpu_processes_matches_single_process(prepared_cache, tmp_path):
     args = ["train.max_epochs=1", "data.samples_per_epoch=64", "train.precision=32-true"]
-    single = run_fit(tiny(prepared_cache, tmp_path / "single", "data.batch_size=16", *args))
+    initial = InitialWeights()
+    single = run_fit_with(tiny(prepared_cache, tmp_path / "single", "data.batch_size=16", *args), [initial])
+    assert initial.largest_change(single) > 1e-5  # it trained: agreeing runs that learnt nothing prove nothing
     proc = _fit_subprocess(tiny(prepared_cache, tmp_path / "ddp", "data.batch_size=8", "trainer.devices=2",
                                 "trainer.strategy=ddp", *args))
     out, _ = proc.communicate(timeout=400)
@@ -147,3 +272,82 @@ def test_ddp_on_two_cpu_processes_matches_single_process(prepared_cache, tmp_pat
     # noise, so the trained weights and the sharded validation agree up to float summation order.
     for key in ("val/had/mpjpe", "val/han_sp/mpjve", "val/han_ap/jitter"):
         assert val_metric(ddp, key)[-1] == pytest.approx(val_metric(single, key)[-1], rel=1e-3), key
+
+
+# ---- shipped runs, anywhere -------------------------------------------------------------
+
+SHIPPED_RUNS = sorted(p for p in (REPO / "pretrained").iterdir() if (p / "metrics.json").exists())
+
+
+def _copy_of_the_project(dest: Path) -> Path:
+    """The working tree as a new user's clone has it: tracked and new files, nothing ignored
+    (no cache/, runs/ or .venv/), in another folder under another name."""
+    listed = subprocess.run(["git", "ls-files", "-co", "--exclude-standard", "-z"], cwd=REPO, check=True,
+                            capture_output=True).stdout.decode().split("\0")
+    for name in filter(None, listed):
+        source = REPO / name
+        if source.is_file():
+            target = dest / name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_bytes(source.read_bytes())
+    return dest
+
+
+@pytest.mark.parametrize("run", SHIPPED_RUNS, ids=[p.name for p in SHIPPED_RUNS])
+def test_a_copy_of_the_project_elsewhere_reproduces_the_shipped_run(run, prepared_cache, mocap_root, tmp_path):
+    # The run's config and checkpoint name paths of the machine that trained it; the copy
+    # must resolve them in itself. Its cache/bundled is the session's prepared bundled data
+    # (the same sources and split the run names), so the copy does not convert it again.
+    copy = _copy_of_the_project(tmp_path / "elsewhere" / "had_copy")
+    (copy / "cache").mkdir()
+    (copy / "cache" / "bundled").symlink_to(prepared_cache, target_is_directory=True)
+    out = tmp_path / "out"
+    env = dict(os.environ, HAD_MOCAP_ROOT=str(mocap_root), PYTHONPATH=str(copy), WANDB_MODE="disabled")
+    proc = subprocess.run([sys.executable, "-m", "had_lightning", "test", "--run", f"pretrained/{run.name}",
+                           "--out", str(out), "--quiet", "--threads", "2"], cwd=copy, env=env, capture_output=True,
+                          text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    # The copy's own package and its own cache folder were used (not this checkout's).
+    assert f"takes of {copy / 'cache' / 'bundled'}" in proc.stdout, proc.stdout[:500]
+    for name in ("metrics.json", "metrics.md"):  # the shipped tables are only written on purpose (--out)
+        assert (copy / "pretrained" / run.name / name).read_bytes() == (run / name).read_bytes()
+    shipped, again = json.loads((run / "metrics.json").read_text()), json.loads((out / "metrics.json").read_text())
+    assert again.keys() == shipped.keys()
+    for method, values in shipped.items():
+        for key, value in values.items():
+            # fp32 inference on the same data: equal up to float summation order (< 0.01 cm, deg, 10² m/s³).
+            assert again[method][key] == pytest.approx(value, abs=0.01), (method, key)
+
+
+def test_test_on_a_folder_of_new_takes_alone_uses_the_runs_skeleton(prepared_cache, mocap_root, tmp_path, capsys):
+    # Two takes prepared on their own, every take on the test side: no training takes, so
+    # no skeleton.npz or stats.npz; the run brings its own from its checkpoint.
+    from had_lightning.data.cache import prepare
+    from had_lightning.data.splits import SplitSpec
+    from had_lightning.evaluation import evaluate
+    from had_lightning.training.run import load_module, run_cache
+
+    takes = {"martial/04": "cmu/bvh/daz/martial/04", "indian/13": "cmu/bvh/daz/indian/13"}
+    source = tmp_path / "mine"
+    for mine, bundled in takes.items():
+        (source / mine).parent.mkdir(parents=True, exist_ok=True)
+        (source / f"{mine}.bvh").symlink_to(mocap_root / f"{bundled}.bvh")
+    folder = tmp_path / "folder"
+    assert prepare([source], folder, SplitSpec(default="test"), progress=False).usable
+    assert not (folder / "skeleton.npz").exists() and not (folder / "stats.npz").exists()
+
+    ckpt = REPO / "pretrained" / "had_default" / "checkpoints" / "best.ckpt"
+    assert cli_main(["test", "--ckpt", str(ckpt), "--cache", str(folder), "--method", "had", "--quiet",
+                     "--out", str(tmp_path / "out")]) == 0
+    got = json.loads((tmp_path / "out" / "metrics.json").read_text())["had"]
+
+    # The same takes scored inside the bundled cache with the run's skeleton.
+    module = load_module(ckpt).eval()
+    bundled = run_cache(module, prepared_cache)
+    sequences = [bundled.features(e) for e in bundled.manifest["takes"] if e["take"] in takes.values()]
+    assert len(sequences) == 2
+    want = evaluate(module.predictor("had"), sequences, bundled.offsets, window=module.cfg.data.window,
+                    batch_size=module.cfg.eval.batch_windows, method="had").mean
+    for key in METRIC_KEYS:
+        assert got[key] == pytest.approx(want[key], rel=1e-6, abs=1e-9), key
+    assert "2 test takes of" in capsys.readouterr().out

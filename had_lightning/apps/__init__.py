@@ -1,9 +1,15 @@
 """What a user runs: reconstruct a take from tracking, stream it live, export to ONNX, render it.
 
-``tracking_io`` reads and checks tracking files (CSV, JSON, ``.npz``) and turns them into
-the model's world; ``reconstruct`` runs a trained module over a whole take; ``online``
-is the causal, frame-by-frame reconstructor and its measurements; ``bvh_writer`` writes
-the 22-joint skeleton for Blender; ``onnx_export`` the denoisers and the unrolled sampler;
-``render`` the video and plots. ``commands`` adds them to ``python -m had_lightning``.
-Nothing here imports Lightning at import time except through ``reconstruct.load_trained``.
+The imports run one way, top to bottom:
+
+* ``api``: the Python API (``had_lightning.load_pretrained``, ``reconstruct``, ``Stream``,
+  ``protocol_metrics``), which ``commands`` (the CLI) calls;
+* ``reconstruct``: the take-level flow (whole take in, chunks of windows, outputs written as
+  they come); ``stream_file`` and ``online_eval``: a file replayed live, the online measurements;
+* ``online``: the causal, frame-by-frame reconstructor (never imports ``reconstruct``);
+* ``model`` (the trained module, the body from its 6D), ``outputs`` (checks, BVH/AMASS ``.npz``
+  writing, all or nothing), ``tracking_io`` and ``device`` (tracking files, conventions,
+  calibration), ``bvh_writer``, ``render``, ``onnx_export``, ``progress``.
+
+Nothing here imports Lightning at import time except through ``model.load_trained``.
 """

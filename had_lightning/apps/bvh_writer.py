@@ -99,11 +99,10 @@ def joint_order() -> list[int]:
     return order
 
 
-def write_bvh(path: str | Path, local_rotations: torch.Tensor, root_translation: torch.Tensor, offsets: torch.Tensor,
-              fps: float = 60.0) -> Path:
-    """Write a take: local_rotations (T, 22, 3, 3) with joint 0 the global root orientation in
-    the model's Z-up world, root_translation (T, 3) metres (FK root = offsets[0] + it),
-    offsets (22, 3) metres. Returns the path."""
+def motion_rows(local_rotations: torch.Tensor, root_translation: torch.Tensor, offsets: torch.Tensor) -> np.ndarray:
+    """The MOTION rows (T, 3 + 66) of frames: local_rotations (T, 22, 3, 3) with joint 0 the
+    global root orientation in the model's Z-up world, root_translation (T, 3) metres (FK
+    root = offsets[0] + it), offsets (22, 3) metres."""
     if local_rotations.shape[-3:] != (NUM_JOINTS, 3, 3) or root_translation.shape != (local_rotations.shape[0], 3):
         raise ValueError(f"rotations {tuple(local_rotations.shape)}, translation {tuple(root_translation.shape)} "
                          "are not (T, 22, 3, 3), (T, 3)")
@@ -114,11 +113,45 @@ def write_bvh(path: str | Path, local_rotations: torch.Tensor, root_translation:
     root_rest = offsets[0].to(local_rotations)
     translation = (root_rest + root_translation.to(local_rotations)) @ to_y_up.T - root_rest  # (T, 3)
     euler = matrix_to_euler_zxy(rotations)[:, joint_order()]  # (T, 22, 3) in file order
-    rows = torch.cat([translation, euler.flatten(1)], dim=1).cpu().numpy()  # (T, 3 + 66)
+    return torch.cat([translation, euler.flatten(1)], dim=1).cpu().numpy()
+
+
+class BvhWriter:
+    """A BVH written as the frames come: ``header`` once (the frame count is known up front),
+    then ``write`` per chunk of frames. ``file``: an open text file."""
+
+    def __init__(self, file, offsets: torch.Tensor, frames: int, fps: float = 60.0):
+        self.file, self.offsets, self.frames, self.written = file, offsets, frames, 0
+        file.write(hierarchy_text(offsets.detach().cpu().double().numpy()) + "\n")
+        file.write(f"MOTION\nFrames: {frames}\nFrame Time: {1.0 / fps:.7f}\n")
+
+    def write(self, local_rotations: torch.Tensor, root_translation: torch.Tensor) -> None:
+        np.savetxt(self.file, motion_rows(local_rotations, root_translation, self.offsets), fmt="%.6f")
+        self.written += local_rotations.shape[0]
+
+    def close(self) -> None:
+        if self.written != self.frames:
+            raise ValueError(f"BVH promised {self.frames} frames, got {self.written}")
+
+
+def write_bvh(path: str | Path, local_rotations: torch.Tensor, root_translation: torch.Tensor, offsets: torch.Tensor,
+              fps: float = 60.0) -> Path:
+    """Write a whole take (shapes as :func:`motion_rows`). Returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w") as f:
-        f.write(hierarchy_text(offsets.detach().cpu().double().numpy()) + "\n")
-        f.write(f"MOTION\nFrames: {rows.shape[0]}\nFrame Time: {1.0 / fps:.7f}\n")
-        np.savetxt(f, rows, fmt="%.6f")
+        writer = BvhWriter(f, offsets, int(local_rotations.shape[0]), fps)
+        writer.write(local_rotations, root_translation)
+        writer.close()
     return path
+
+
+def is_our_bvh(path: str | Path) -> bool:
+    """Whether a BVH file has exactly the hierarchy this module writes (by joint names, in order)."""
+    try:
+        with open(path, encoding="utf-8", errors="replace") as f:
+            head = [next(f, "") for _ in range(400)]
+    except OSError:
+        return False
+    names = [line.split()[1] for line in head if line.strip().split()[:1] in (["ROOT"], ["JOINT"])]
+    return head[:1] == ["HIERARCHY\n"] and names == [JOINT_NAMES[j] for j in joint_order()]

@@ -8,8 +8,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
+
+#: ``render --dpi`` above this would draw frames of tens of megapixels.
+MAX_DPI = 1000
 
 def _faults() -> tuple[type, ...]:
     """The faults a command turns into one error line."""
@@ -17,7 +21,7 @@ def _faults() -> tuple[type, ...]:
     from ..data.motion import MocapError
     from .device import TrackingError
 
-    return (TrackingError, MocapError, ConfigError, FileNotFoundError, ValueError, KeyError)
+    return (TrackingError, MocapError, ConfigError, OSError, ValueError, KeyError)
 
 
 def _fail(err: BaseException) -> int:
@@ -26,11 +30,32 @@ def _fail(err: BaseException) -> int:
     return 2
 
 
-def _threads(args: argparse.Namespace) -> None:
-    if getattr(args, "threads", None):
+def _check_numbers(args: argparse.Namespace) -> None:
+    """Every number option in range, before anything loads (a ValueError line otherwise)."""
+    at_least = {"threads": 1, "steps": 1, "dpi": 1, "stride": 1, "max_frames": 1, "start": 0, "tpose_frame": 0,
+                "latency_frames": 0, "max_takes": 0}
+    for name, low in at_least.items():
+        value = getattr(args, name, None)
+        if value is not None and value < low:
+            raise ValueError(f"--{name.replace('_', '-')} must be at least {low}, got {value}")
+    for name in ("fps", "error_max"):
+        value = getattr(args, name, None)
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise ValueError(f"--{name.replace('_', '-')} must be a positive number, got {value}")
+    if getattr(args, "dpi", None) is not None and args.dpi > MAX_DPI:
+        raise ValueError(f"--dpi {args.dpi} is beyond {MAX_DPI}")
+    if getattr(args, "unit", None) is not None:
+        from ..data.units import check_unit
+
+        check_unit(args.unit)
+
+
+def _threads(args: argparse.Namespace, default: int | None = None) -> None:
+    count = getattr(args, "threads", None) or default
+    if count:
         import torch
 
-        torch.set_num_threads(args.threads)
+        torch.set_num_threads(count)
 
 
 def _add_model(parser: argparse.ArgumentParser, required: bool = True) -> None:
@@ -38,7 +63,7 @@ def _add_model(parser: argparse.ArgumentParser, required: bool = True) -> None:
     where.add_argument("--run", help="run folder (uses checkpoints/best.ckpt, else last.ckpt)")
     where.add_argument("--ckpt", help="checkpoint file")
     parser.add_argument("--method", help="which of the run's methods (default: had, or the run's only network)")
-    parser.add_argument("--threads", type=int, help="torch threads (default: torch's choice)")
+    parser.add_argument("--threads", type=int, help="torch threads, at least 1 (default: torch's choice)")
     parser.add_argument("--steps", type=int, help="diffusion steps R (default: the run's; fewer is faster)")
 
 
@@ -54,76 +79,127 @@ def _add_input(parser: argparse.ArgumentParser, required: bool = True) -> None:
     parser.add_argument("--online", action="store_true", help="the causal streaming reconstruction instead of the offline one")
     parser.add_argument("--mapping", action="append", help="skeleton mapping YAML for --from-mocap (repeatable)")
     parser.add_argument("--smplh", help="SMPL-H model .npz, for an AMASS --from-mocap file")
+    parser.add_argument("--asf", help="ASF skeleton of an .amc --from-mocap file (default: the one beside it)")
+    parser.add_argument("--unit", help="length unit of a --from-mocap BVH: auto, m, cm, mm, in, cmu (default auto)")
     parser.add_argument("--fps", type=float, help="override the --from-mocap file's frame rate")
 
 
-def _reconstruction(args: argparse.Namespace):
-    """Load the model and the input, run the reconstruction; warnings printed."""
-    from .reconstruct import load_trained, reconstruct, tracking_from_mocap
-    from .device import Convention, load_calibration
-    from .tracking_io import load_tracking
+def _inputs(args: argparse.Namespace) -> list[str]:
+    """Every file a command reads: no output may be one of them."""
+    names = ("input", "from_mocap", "calibration", "smplh", "asf", "ckpt", "reconstruction")
+    files = [getattr(args, n, None) for n in names] + list(getattr(args, "mapping", None) or [])
+    if getattr(args, "run", None):
+        files += [str(p) for p in (Path(args.run) / "checkpoints").glob("*.ckpt")]
+    return [f for f in files if f]
 
-    module = load_trained(args.run, args.ckpt, args.steps)
+
+def _reader_options(args: argparse.Namespace):
+    from ..data.cache import ReaderOptions
+
+    extra = {}
+    if args.unit is not None:
+        if "unit" not in getattr(ReaderOptions, "__dataclass_fields__", {}):
+            raise ValueError("--unit needs a data package whose ReaderOptions has a unit")
+        extra["unit"] = args.unit
+    return ReaderOptions(fps=args.fps, smplh_model=args.smplh, mappings=args.mapping or [], **extra)
+
+
+def _tracking(args: argparse.Namespace, module):
+    """The take to reconstruct (and its truth, from mocap); warnings printed. The file's numbers go
+    through the Python API's own path (``api.tracking_from_arrays``)."""
+    from .api import tracking_from_arrays
+    from .reconstruct import tracking_from_mocap
+    from .tracking_io import read_tracking
+
     truth = None
     if args.from_mocap:
-        from ..data.cache import ReaderOptions
-
-        options = ReaderOptions(fps=args.fps, smplh_model=args.smplh, mappings=args.mapping or [])
-        tracking, truth = tracking_from_mocap(args.from_mocap, module.offsets.detach().double(), options)
+        tracking, truth = tracking_from_mocap(args.from_mocap, module.offsets.detach().double(), _reader_options(args),
+                                              asf=args.asf)
     else:
-        calibration = load_calibration(args.calibration) if args.calibration else None
-        tracking = load_tracking(args.input, Convention(args.convention), args.fill_gaps, calibration, args.tpose_frame)
-    for note in tracking.notes:
+        for flag in ("asf", "unit", "smplh", "fps"):
+            if getattr(args, flag) is not None:
+                raise ValueError(f"--{flag} is for --from-mocap; a tracking file is in metres, stamped in seconds")
+        raw = read_tracking(args.input)
+        tracking = tracking_from_arrays(raw.time, raw.positions, raw.quaternions, args.convention, args.fill_gaps,
+                                        args.calibration, args.tpose_frame, source=raw.source)
+    from .reconstruct import check_take
+
+    for note in tracking.notes + check_take(tracking, int(module.cfg.data.window)):
         print(f"warning: {note}", file=sys.stderr)
-    return reconstruct(module, tracking, args.method, online=args.online, truth=truth)
+    return tracking, truth
 
 
 def _reconstruct(args: argparse.Namespace) -> int:
-    _threads(args)
-    for out in args.output:
-        if Path(out).suffix.lower() not in (".bvh", ".npz"):
-            return _fail(ValueError(f"{out}: unsupported output (use .bvh or .npz)"))
     try:
-        from .reconstruct import write_outputs
+        from .outputs import check_take_outputs
 
-        recon = _reconstruction(args)
-        written = write_outputs(recon, args.output)
+        _check_numbers(args)
+        outputs = check_take_outputs(args.output, _inputs(args), force=args.force)
+        _threads(args)
+        from .model import load_trained
+        from .reconstruct import reconstruct_to_files
+
+        module = load_trained(args.run, args.ckpt, args.steps)
+        tracking, truth = _tracking(args, module)
+        done = reconstruct_to_files(module, tracking, outputs, args.method, online=args.online, truth=truth,
+                                    progress=True)
     except _faults() as err:
         return _fail(err)
-    summary = f"{recon.num_frames} frames ({recon.num_frames / recon.fps:.2f} s) by {recon.method}"
-    if recon.truth is not None:
-        summary += f", MPJPE {float(recon.errors_cm().mean()):.2f} cm against the mocap"
-    print(summary + " -> " + ", ".join(str(p) for p in written))
+    summary = f"{done.frames} frames ({done.frames / done.fps:.2f} s) by {done.method}"
+    if done.mpjpe_cm is not None:
+        summary += f", MPJPE {done.mpjpe_cm:.2f} cm against the mocap"
+    print(summary + " -> " + ", ".join(str(p) for p in done.files))
     return 0
 
 
 def _render(args: argparse.Namespace) -> int:
-    _threads(args)
     try:
-        from .reconstruct import load_npz
+        from .outputs import check_output_file, check_output_folder
+        from .render import check_video_path
+
+        _check_numbers(args)
+        video = check_video_path(args.output)
+        sources = {Path(f).resolve() for f in _inputs(args)}
+        for path in [video] + ([Path(args.still)] if args.still else []):
+            if path.resolve() in sources:
+                raise ValueError(f"{path}: the output is an input: writing it would replace what is read")
+            check_output_file(path)
+        if args.still and Path(args.still).suffix.lower() != ".png":
+            raise ValueError(f"{args.still}: --still writes a .png")
+        check_output_folder(args.plots or video.parent, "plots")
+        _threads(args)
+        from .reconstruct import load_npz, reconstruct
         from .render import render_all
 
         if args.reconstruction:
             recon = load_npz(args.reconstruction)
         elif (args.run or args.ckpt) and (args.input or args.from_mocap):
-            recon = _reconstruction(args)
+            from .model import load_trained
+
+            module = load_trained(args.run, args.ckpt, args.steps)
+            tracking, truth = _tracking(args, module)
+            recon = reconstruct(module, tracking, args.method, online=args.online, truth=truth)
         else:
             return _fail(ValueError("give --reconstruction FILE.npz, or --run/--ckpt with --input/--from-mocap"))
-        written = render_all(recon, args.output, args.plots, args.still, stride=args.stride, start=args.start,
-                             max_frames=args.max_frames, error_max_cm=args.error_max, dpi=args.dpi)
+        written = render_all(recon, video, args.plots, args.still, stride=args.stride, start=args.start,
+                             max_frames=args.max_frames, error_max_cm=args.error_max, dpi=args.dpi, progress=True)
     except _faults() as err:
         return _fail(err)
-    if Path(args.output).suffix.lower() == ".mp4" and written[0].suffix == ".gif":
-        print("warning: no ffmpeg found; wrote an animated GIF instead of MP4", file=sys.stderr)
     print("wrote " + ", ".join(str(p) for p in written))
     return 0
 
 
 def _export(args: argparse.Namespace) -> int:
-    _threads(args)
     try:
+        from .outputs import check_output_folder
+
+        _check_numbers(args)
+        if Path(args.out).exists() and not Path(args.out).is_dir():
+            raise ValueError(f"{args.out}: --out is a file; export writes a folder of .onnx files")
+        check_output_folder(args.out, "ONNX files")
+        _threads(args)
+        from .model import load_trained
         from .onnx_export import TOLERANCE, export
-        from .reconstruct import load_trained
 
         report = export(load_trained(args.run, args.ckpt, args.steps), args.out, args.method, check=not args.no_check)
     except _faults() as err:
@@ -138,19 +214,33 @@ def _export(args: argparse.Namespace) -> int:
 
 
 def _stream(args: argparse.Namespace) -> int:
-    import torch
-
-    torch.set_num_threads(args.threads or 1)
     try:
-        from ..data.dataset import MotionCache
+        from .outputs import check_output_file
+
+        _check_numbers(args)
+        if args.out:
+            for path in (Path(args.out), Path(args.out).with_suffix(".md")):
+                if path.resolve() in {Path(f).resolve() for f in _inputs(args)}:
+                    raise ValueError(f"{path}: the output is an input: writing it would replace what is read")
+                check_output_file(path, "report")
+        _threads(args, default=1)
+        from .model import load_trained
         from .online import NoiseMode
-        from .online_eval import online_report
-        from .reconstruct import load_trained
 
         module = load_trained(args.run, args.ckpt, args.steps)
-        cache = MotionCache(args.cache or module.cfg.data.cache_dir, module.cfg.data.skeleton)
-        report = online_report(module, cache, args.split, args.method, NoiseMode(args.noise),
-                               latency_frames=args.latency_frames, threads=args.threads or 1, max_takes=args.max_takes)
+        if args.input:
+            from .stream_file import stream_file
+
+            report = stream_file(module, args.input, args.method, NoiseMode(args.noise), args.convention,
+                                 args.calibration, progress=True)
+        else:
+            from ..data.dataset import MotionCache
+            from .online_eval import online_report
+
+            cache = MotionCache(args.cache or module.cfg.data.cache_dir, module.cfg.data.skeleton)
+            report = online_report(module, cache, args.split, args.method, NoiseMode(args.noise),
+                                   latency_frames=args.latency_frames, threads=args.threads or 1,
+                                   max_takes=args.max_takes, progress=True)
     except _faults() as err:
         return _fail(err)
     text = report.to_markdown()
@@ -169,21 +259,22 @@ def register(commands: argparse._SubParsersAction) -> None:
     rec = commands.add_parser("reconstruct", help="tracking file (or mocap) -> full-body BVH and/or .npz")
     _add_model(rec)
     _add_input(rec)
-    rec.add_argument("--output", action="append", required=True, help=".bvh or .npz (repeatable)")
+    rec.add_argument("--output", action="append", required=True, help=".bvh or .npz (repeatable; all are written or none)")
+    rec.add_argument("--force", action="store_true", help="replace an existing output that had_lightning did not write")
     rec.set_defaults(func=_reconstruct)
 
-    ren = commands.add_parser("render", help="video (MP4, GIF without ffmpeg) and plots of a reconstruction")
+    ren = commands.add_parser("render", help="video (.mp4 or .gif) and plots of a reconstruction")
     ren.add_argument("--reconstruction", help="a .npz written by reconstruct (else: --run/--ckpt and --input/--from-mocap)")
     _add_model(ren, required=False)
     _add_input(ren, required=False)
     ren.add_argument("--output", required=True, help="video file, .mp4 or .gif")
     ren.add_argument("--plots", help="folder for the PNG plots (default: beside the video)")
     ren.add_argument("--still", help="also write the middle frame as this PNG")
-    ren.add_argument("--stride", type=int, default=2, help="take frames per video frame (default 2: 30 fps)")
+    ren.add_argument("--stride", type=int, default=2, help="take frames per video frame, at least 1 (default 2: 30 fps)")
     ren.add_argument("--start", type=int, default=0, help="first take frame")
-    ren.add_argument("--max-frames", type=int, help="at most this many video frames")
+    ren.add_argument("--max-frames", type=int, help="at most this many video frames, at least 1 (default: all)")
     ren.add_argument("--error-max", type=float, default=15.0, help="cm of joint error drawn full red (default 15)")
-    ren.add_argument("--dpi", type=int, default=80)
+    ren.add_argument("--dpi", type=int, default=80, help=f"dots per inch of the video, 1 to {MAX_DPI} (default 80)")
     ren.set_defaults(func=_render)
 
     exp = commands.add_parser("export", help="ONNX of the denoisers and the unrolled sampler, plus the step recipe")
@@ -192,8 +283,12 @@ def register(commands: argparse._SubParsersAction) -> None:
     exp.add_argument("--no-check", action="store_true", help="skip the onnxruntime-vs-PyTorch check")
     exp.set_defaults(func=_export)
 
-    stream = commands.add_parser("stream", help="online reconstruction measured on a split: accuracy, hand loss, latency")
+    stream = commands.add_parser("stream", help="online reconstruction measured on a split (accuracy, hand loss, latency) "
+                                 "or replayed from a tracking file (--input)")
     _add_model(stream)
+    stream.add_argument("--input", help="replay this tracking file (.csv, .json, .npz) frame by frame as a live stream")
+    stream.add_argument("--convention", default="amass", choices=["amass", "unity"], help="coordinates of --input")
+    stream.add_argument("--calibration", help="JSON of per-tracker rotation/offset fixes for --input")
     stream.add_argument("--cache", help="prepared dataset folder (default: the run's)")
     stream.add_argument("--split", default="test")
     stream.add_argument("--noise", default="fixed", choices=["fixed", "per_window"])

@@ -27,6 +27,10 @@ import torch
 from ..geometry import TRACKER_NAMES, matrix_to_quaternion, quaternion_to_matrix
 
 NUM_TRACKERS = len(TRACKER_NAMES)
+#: A calibration's quaternion must have unit length within this (it is written, not measured).
+CALIBRATION_NORM_TOLERANCE = 0.01
+#: A device sits centimetres from its joint: an offset beyond this (metres) is a unit fault.
+MAX_CALIBRATION_OFFSET_M = 1.0
 #: T-pose calibration needs the hands at least this far apart (metres, horizontally).
 MIN_TPOSE_SPAN = 0.5
 
@@ -110,20 +114,33 @@ class Calibration:
             raise TrackingError(source, f"a calibration is {{tracker: {{rotation, offset}}}} for {list(TRACKER_NAMES)}")
         for k, name in enumerate(TRACKER_NAMES):
             entry = doc.get(name, {})
+            if not isinstance(entry, dict) or set(entry) - {"rotation", "offset"}:
+                raise TrackingError(source, f"{name}: an entry is {{\"rotation\": [x, y, z, w], \"offset\": [x, y, z]}}")
             try:
-                if "rotation" in entry:
-                    base.rotations[k] = quaternion_to_matrix(torch.tensor(entry["rotation"], dtype=torch.float64))
-                if "offset" in entry:
-                    base.offsets[k] = torch.tensor(entry["offset"], dtype=torch.float64)
+                rotation = torch.tensor(entry.get("rotation", [0.0, 0.0, 0.0, 1.0]), dtype=torch.float64)
+                offset = torch.tensor(entry.get("offset", [0.0, 0.0, 0.0]), dtype=torch.float64)
             except (TypeError, ValueError, RuntimeError):
                 raise TrackingError(source, f"{name}: rotation must be 4 numbers, offset 3") from None
+            if rotation.shape != (4,) or offset.shape != (3,):
+                raise TrackingError(source, f"{name}: rotation must be 4 numbers, offset 3")
+            if not bool(torch.isfinite(rotation).all() and torch.isfinite(offset).all()):
+                raise TrackingError(source, f"{name}: rotation and offset must be finite numbers")
+            norm = float(torch.linalg.norm(rotation))
+            if abs(norm - 1.0) > CALIBRATION_NORM_TOLERANCE:
+                raise TrackingError(source, f"{name}: rotation {rotation.tolist()} has length {norm:.3g}; "
+                                    "a rotation is a unit quaternion x, y, z, w")
+            if float(offset.abs().max()) > MAX_CALIBRATION_OFFSET_M:
+                raise TrackingError(source, f"{name}: offset {offset.tolist()} is beyond +-{MAX_CALIBRATION_OFFSET_M:g} m "
+                                    "(metres from the device to the joint expected)")
+            base.rotations[k] = quaternion_to_matrix(rotation / norm)
+            base.offsets[k] = offset
         return base
 
 
 def load_calibration(path: str | Path) -> Calibration:
     try:
         doc = json.loads(Path(path).read_text())
-    except (OSError, json.JSONDecodeError) as err:
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError) as err:
         raise TrackingError(str(path), f"cannot read the calibration ({err})") from None
     return Calibration.from_json(doc, str(path))
 

@@ -15,6 +15,9 @@ What the stream does with the inputs (:class:`TrackerStream`):
   jump of the whole lost distance in one frame). A tracker never seen yet is put where a
   T-pose body under the head would have it. A frozen tracker (same numbers again) is valid
   input: the model sees a still hand;
+* time stamps (optional, :class:`StreamingReconstructor`): a stamp that does not advance
+  returns the previous pose without a model run; after a gap the next frame is used at once
+  with zero velocities, nothing filled in, so no push runs the model more than once;
 * noise (:class:`NoiseMode`): ``fixed`` starts every window's sampler from the same noise,
   so the pose is a smooth function of the input and consecutive frames agree;
   ``per_window`` is the protocol's per-window seed (``MotionModule.predictor``), which
@@ -22,13 +25,14 @@ What the stream does with the inputs (:class:`TrackerStream`):
 
 :func:`online_predictions` computes the same poses for a whole take in batches (what
 the measurements in ``online_eval`` use); the tests check it against frame-by-frame ``push``.
+This module never imports ``reconstruct`` (the take-level flow imports it).
 """
 
 from __future__ import annotations
 
-import time
+import time as _time
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
 from typing import Callable
 
@@ -37,9 +41,10 @@ import torch
 
 from ..diffusion import SamplerConfig, composite_sample
 from ..geometry import MOTION_DIM, TRACKERS, Joint, rest_positions
-from .device import NUM_TRACKERS, Calibration, Convention, standing_rotation, to_model_world
 from ..training.module import _x0_denoiser
-from .tracking_io import MIN_QUATERNION_NORM, hold_last_valid, sparse_from_trackers
+from .device import NUM_TRACKERS, Calibration, Convention, standing_rotation, to_model_world
+from .model import default_method, pose_from_rot6d
+from .tracking_io import MAX_POSITION_M, MAX_QUATERNION_NORM, MIN_QUATERNION_NORM, hold_last_valid, sparse_from_trackers
 
 Predictor = Callable[[torch.Tensor], torch.Tensor]
 
@@ -127,6 +132,10 @@ class TrackerStream:
         self.seen = torch.zeros(NUM_TRACKERS, dtype=torch.bool)
         self.held = torch.zeros(NUM_TRACKERS, dtype=torch.bool)
 
+    def restart(self) -> None:
+        """The next frame follows a gap in time: it gets zero velocities, as after a loss."""
+        self.held = torch.ones(NUM_TRACKERS, dtype=torch.bool)
+
     def _unseen(self, pos: torch.Tensor, rot: torch.Tensor, known: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Fill trackers in ``~known`` from a T-pose body under the head (or standing at the origin)."""
         if known[0]:
@@ -186,58 +195,89 @@ def held_positions(positions: torch.Tensor, valid: torch.Tensor) -> torch.Tensor
 
 # --- The streaming reconstructor ------------------------------------------------------------
 
+#: A frame stamped more than this many frame intervals after the previous one follows a gap.
+GAP_TOLERANCE = 1.5
+
 
 @dataclass
 class StreamPose:
     """One frame's pose: local_rotations (22, 3, 3) (joint 0 global), root_translation (3,),
-    positions (22, 3) world metres, held (3,) which trackers were held, seconds the push took."""
+    positions (22, 3) world metres, held (3,) which trackers were held, seconds the push took.
+
+    ``gap_frames``: frames missing before this one by the time stamps (none is made up: the
+    frame gets zero velocities, as after a loss, and costs one model run like any other);
+    ``repeated``: the time stamp did not advance, so this is the previous pose again (no
+    model run); ``calls``: model runs this push made (0 or 1: the latency bound).
+    """
 
     local_rotations: torch.Tensor
     root_translation: torch.Tensor
     positions: torch.Tensor
     held: torch.Tensor
     seconds: float
+    time: float | None = None
+    gap_frames: int = 0
+    repeated: bool = False
+    calls: int = 1
 
 
 class StreamingReconstructor:
-    """``push(positions (3, 3), quaternions (3, 4))`` at 60 fps -> :class:`StreamPose` of that frame.
+    """``push(positions (3, 3), quaternions (3, 4), time=None)`` at 60 fps -> :class:`StreamPose` of that frame.
 
     Trackers in the order head, left hand, right hand; quaternions x, y, z, w in
-    ``convention``; NaN (or a zero quaternion) marks a lost sample. ``calibration`` as in
-    ``tracking_io``.
+    ``convention``; NaN, a zero quaternion or a position beyond ``MAX_POSITION_M`` marks a
+    lost sample (held). ``calibration`` as in ``tracking_io``. ``time`` (seconds, optional):
+    a stamp that does not advance returns the previous pose; one after a gap is used at
+    once, with zero velocities (nothing is filled in, so no push ever runs the model twice).
+    ``had_lightning.Stream`` is this class.
     """
 
     def __init__(self, module, method: str | None = None, noise: NoiseMode = NoiseMode.fixed,
-                 convention: Convention = Convention.amass, calibration: Calibration | None = None):
-        from .reconstruct import default_method
-
+                 convention: Convention = Convention.amass, calibration: Calibration | None = None,
+                 fps: float = 60.0):
         self.method = method or default_method(module)
         self.window = int(module.cfg.data.window)
         self.predictor = sampler_predictor(module.eval(), self.method, noise)
         self.offsets = module.offsets.detach().double().cpu()
         self.convention = Convention(convention)
         self.calibration = calibration
+        self.fps = float(fps)
         self.trackers = TrackerStream(self.offsets)
         self.rows: deque[torch.Tensor] = deque(maxlen=self.window)
+        self.last_time: float | None = None
+        self.last_pose: StreamPose | None = None
 
     def reset(self) -> None:
         self.trackers.reset()
         self.rows.clear()
+        self.last_time, self.last_pose = None, None
 
-    def push(self, positions, quaternions) -> StreamPose:
-        from .reconstruct import pose_from_rot6d
+    def _valid(self, pos: torch.Tensor, quat: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        norms = torch.linalg.norm(torch.nan_to_num(quat, posinf=0.0, neginf=0.0), dim=-1)
+        valid = (torch.isfinite(pos).all(-1) & torch.isfinite(quat).all(-1) & (norms > MIN_QUATERNION_NORM)
+                 & (norms < MAX_QUATERNION_NORM) & (torch.nan_to_num(pos).abs() <= MAX_POSITION_M).all(-1))
+        return valid, norms
 
-        start = time.perf_counter()
+    def push(self, positions, quaternions, time: float | None = None) -> StreamPose:
+        start = _time.perf_counter()
+        gap = 0
+        if time is not None and self.last_time is not None and self.last_pose is not None:
+            if not time > self.last_time:  # repeated (or NaN, or earlier): nothing new to show
+                return replace(self.last_pose, seconds=_time.perf_counter() - start, time=float(time), gap_frames=0,
+                               repeated=True, calls=0)
+            gap = max(0, int(round((time - self.last_time) * self.fps)) - 1) \
+                if (time - self.last_time) * self.fps > GAP_TOLERANCE else 0
         pos = torch.as_tensor(np.asarray(positions, dtype=np.float64)).reshape(NUM_TRACKERS, 3)
         quat = torch.as_tensor(np.asarray(quaternions, dtype=np.float64)).reshape(NUM_TRACKERS, 4)
-        norms = torch.linalg.norm(torch.nan_to_num(quat), dim=-1)
-        valid = torch.isfinite(pos).all(-1) & torch.isfinite(quat).all(-1) & (norms > MIN_QUATERNION_NORM)
+        valid, norms = self._valid(pos, quat)
         pos = torch.where(valid[:, None], pos, torch.zeros_like(pos))
         quat = torch.where(valid[:, None], quat / norms.clamp_min(MIN_QUATERNION_NORM)[:, None],
                            torch.tensor([0.0, 0.0, 0.0, 1.0], dtype=quat.dtype))
         pos, rot = to_model_world(pos, quat, self.convention)
         if self.calibration is not None:
             pos, rot = self.calibration.apply(pos, rot)
+        if gap:
+            self.trackers.restart()  # no velocity across the gap
         row, held = self.trackers.push(pos, rot, valid)
         self.rows.append(row)
         rows = list(self.rows)
@@ -246,5 +286,9 @@ class StreamingReconstructor:
             rot6d = self.predictor(window[None].float())[0, -1:].double().cpu()  # (1, 132)
         head = self.trackers.last_pos[0:1]  # (1, 3) the head actually used (held if lost)
         local, root, joints = pose_from_rot6d(rot6d, self.offsets, head)
-        return StreamPose(local_rotations=local[0], root_translation=root[0], positions=joints[0], held=held,
-                          seconds=time.perf_counter() - start)
+        if time is not None and time == time:
+            self.last_time = float(time)
+        self.last_pose = StreamPose(local_rotations=local[0], root_translation=root[0], positions=joints[0], held=held,
+                                    seconds=_time.perf_counter() - start, time=None if time is None else float(time),
+                                    gap_frames=gap)
+        return self.last_pose

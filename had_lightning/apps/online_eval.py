@@ -19,6 +19,8 @@ from ..evaluation import EvalResult, evaluate, head_aligned_positions, render_ta
 from ..geometry import HANDS, TRACKER_NAMES, TRACKERS, Joint, matrix_to_quaternion, rot6d_to_matrix
 from ..metrics import protocol_metrics
 from .device import NUM_TRACKERS
+from .model import default_method
+from .progress import Progress
 from .online import NoiseMode, Predictor, StreamingReconstructor, online_predictions, sampler_predictor, stream_sparse
 from .tracking_io import trackers_from_motion
 
@@ -196,9 +198,9 @@ class OnlineReport:
 
 def online_report(module, cache, split: str = "test", method: str | None = None, noise: NoiseMode = NoiseMode.fixed,
                   latency_frames: int = 600, threads: int = 1, max_takes: int = 0, batch_size: int = 64,
-                  loss_seconds: float = 1.0) -> OnlineReport:
-    """Everything ``python -m had_lightning stream`` measures (see :class:`OnlineReport`)."""
-    from .reconstruct import default_method
+                  loss_seconds: float = 1.0, progress: bool = False) -> OnlineReport:
+    """Everything ``python -m had_lightning stream`` measures (see :class:`OnlineReport`);
+    ``progress``: a bar of the takes streamed on stderr."""
 
     method = method or default_method(module)
     window = int(module.cfg.data.window)
@@ -212,10 +214,13 @@ def online_report(module, cache, split: str = "test", method: str | None = None,
                        batch_size=batch_size, method=method).mean
     predictor = sampler_predictor(module, method, noise)
     per_take = []
+    bar = Progress(len(takes), "stream", "take", enabled=progress)
     for take in takes:
+        bar.update()
         rows = stream_sparse(take.positions, take.rotations)
         rot6d = online_predictions(predictor, rows, window, batch_size)[1:]  # stream frames 1.. = feature rows
         per_take.append(_metrics(rot6d, take.features, take.offsets))
+    bar.close()
     report = OnlineReport(method=method, noise=NoiseMode(noise).value, window=window, takes=len(takes), offline=offline,
                           online=_mean(per_take))
     try:

@@ -21,6 +21,10 @@ Each step is the composite sampler's own (``diffusion.composite``; ancestral: Eq
 posterior mean and sigma; DDIM: Song et al.), with its coefficients read off the respaced
 schedule, so the unrolled model equals ``composite_sample`` with the same noise; the
 tests check that, and onnxruntime against PyTorch to 1e-4.
+
+The files come from ``torch.onnx.export(..., dynamo=True)`` (torch.export, then onnxscript's
+torchlib), not the deprecated TorchScript exporter. It needs the ``[export]`` extra (onnx,
+onnxscript; onnxruntime for the check); without it :func:`export` stops with one line.
 """
 
 from __future__ import annotations
@@ -37,9 +41,11 @@ from torch import Tensor, nn
 from ..diffusion import NoiseSchedule, SamplerConfig, SamplerKind, StepKind, step_plan
 from ..geometry import MOTION_DIM, SPARSE_DIM
 
-#: The exporter's opset. 15, not newer: Unity's Sentis reads opsets 7-15, and at 15
-#: LayerNorm is written as plain ops (LayerNormalization is opset 17) that every runtime has.
-OPSET = 15
+#: The opset written. 18: the dynamo exporter's own (torchlib). Lower is not possible for
+#: these networks: their LayerNorm becomes LayerNormalization (opset 17), and the version
+#: converter stops on it ("No Previous Version of LayerNormalization exists", measured with
+#: torch 2.13 / onnx 1.23), leaving an opset-18 file whatever was asked.
+OPSET = 18
 #: onnxruntime must reproduce PyTorch to this (max abs difference of the outputs).
 TOLERANCE = 1e-4
 
@@ -163,13 +169,36 @@ class Regressor(nn.Module):
         return self.net(cond)
 
 
+class ExportDependencyError(ValueError):
+    """The [export] extra is missing; ``str()`` is one line (a ValueError: the commands print it as one)."""
+
+
+def require_export_packages(check: bool) -> None:
+    """Stop with one line before any work when onnx/onnxscript (or, to check, onnxruntime) are missing."""
+    import importlib.util
+
+    needed = ["onnx", "onnxscript"] + (["onnxruntime"] if check else [])
+    missing = [name for name in needed if importlib.util.find_spec(name) is None]
+    if missing:
+        raise ExportDependencyError(f"export needs {', '.join(missing)}: pip install 'had_lightning[export]'")
+
+
 def _export(model: nn.Module, args: tuple[Tensor, ...], path: Path, inputs: list[str], dynamic: dict[str, dict[int, str]]) -> None:
+    import logging
     import warnings
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the tracer's notes on shape checks and the legacy exporter
-        torch.onnx.export(model, args, str(path), dynamo=False, input_names=inputs, output_names=["out"],
-                          dynamic_axes=dynamic | {"out": {0: "batch"}}, opset_version=OPSET)
+    quiet = logging.getLogger("torch.onnx")
+    level = quiet.level
+    quiet.setLevel(logging.ERROR)  # e.g. "torchvision is not installed. Skipping torchvision::..."
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # torch.export's and torchlib's notes
+            # optimize=False: onnxscript's graph optimiser doubles the export time (35 s -> 64 s for
+            # the unrolled R = 8 sampler on 2 cores) for constant folding any runtime does itself.
+            torch.onnx.export(model, args, str(path), dynamo=True, optimize=False, verbose=False, input_names=inputs,
+                              output_names=["out"], dynamic_axes=dynamic | {"out": {0: "batch"}}, opset_version=OPSET)
+    finally:
+        quiet.setLevel(level)
 
 
 def _ort_diff(path: Path, model: nn.Module, feeds: dict[str, Tensor]) -> float:
@@ -198,6 +227,7 @@ def export(module, out_dir: str | Path, method: str | None = None, check: bool =
     from .online import fixed_generators
     from .reconstruct import default_method
 
+    require_export_packages(check)
     module = module.eval()
     method = method or default_method(module)
     out = Path(out_dir)

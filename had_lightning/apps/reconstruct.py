@@ -1,29 +1,44 @@
-"""Offline reconstruction of a whole take: tracking in, a 22-joint body out (BVH, ``.npz``).
+"""The take-level flow: a whole take of tracking in, a 22-joint body out (BVH, ``.npz``).
 
 The steps are the protocol's (``evaluation.loop``): the 54-d input of every frame but
 the first (it has no velocity), the protocol's windows of N = ``cfg.data.window`` frames
-(``predict_sequences``), FK of the predicted local rotations through the model's
-skeleton, and the body moved so that its head lands on the tracked head (the model does
-not predict the root translation; ``head_aligned_positions``). The root translation
-written out is what that move makes of the pelvis.
+(``make_windows``, each window's noise seeded as ``MotionModule.predictor`` does), FK of
+the predicted local rotations through the model's skeleton, and the body moved so that
+its head lands on the tracked head (the model does not predict the root translation;
+``head_aligned_positions``). The root translation written out is what that move makes
+of the pelvis. ``online=True`` gives every frame the pose of the causal reconstructor
+(``online``: the window ending at it, one fixed noise) instead.
 
-A take shorter than one window (N + 1 tracking frames at 60 fps) is refused: the
-protocol would pad it at the front, but a pose made mostly of padding is not what a
-user asked for. ``online=True`` runs the causal reconstructor of ``online`` instead.
+The work goes chunk by chunk (``batch_size`` windows, or frames online), each chunk's
+input built from its own frames, so memory does not grow with the take and outputs are
+written as they come (:func:`reconstruct_to_files`); the numbers are those of the whole
+take at once (windows do not depend on each other). A take shorter than one window
+(N + 1 tracking frames) is padded at the front as the protocol pads it, with a warning;
+two frames is the least (one pose).
+
+This module imports ``online`` (the causal reconstructor); ``online`` never imports it.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 import torch
 
-from ..geometry import JOINT_NAMES, NUM_JOINTS, ROT6D_DIM, Joint, matrix_to_axis_angle, rot6d_to_matrix
-from ..evaluation.loop import head_aligned_positions, predict_sequences
+from ..evaluation.loop import make_windows
+from ..geometry import NUM_JOINTS, axis_angle_to_matrix
 from .device import TrackingError
-from .tracking_io import TARGET_FPS, Tracking, trackers_from_motion
+from .model import check_method, default_method, load_trained, pose_from_rot6d  # noqa: F401 (re-exported)
+from .online import NoiseMode, causal_window_index, sampler_predictor
+from .outputs import Chunk, TakeWriter, check_take_outputs, numeric, open_npz
+from .progress import Progress
+from .tracking_io import TARGET_FPS, Tracking, check_plausible, sparse_from_trackers, trackers_from_motion
+
+#: The fewest tracking frames a take may have: one pose (the first frame has no velocity).
+MIN_FRAMES = 2
 
 
 @dataclass
@@ -41,7 +56,8 @@ class Reconstruction:
     time (T,) s; local_rotations (T, 22, 3, 3), joint 0 the global root orientation
     (Z-up world); root_translation (T, 3) metres, FK root = offsets[0] + it; positions
     (T, 22, 3) world joint positions, head on the tracked head; offsets (22, 3) the
-    skeleton; tracker_positions (T, 3, 3), tracker_rotations (T, 3, 3, 3) what went in.
+    skeleton; tracker_positions (T, 3, 3), tracker_rotations (T, 3, 3, 3) what went in;
+    notes: the warnings about the input (repairs, a take shorter than one window).
     """
 
     time: torch.Tensor
@@ -54,6 +70,7 @@ class Reconstruction:
     method: str
     fps: float = TARGET_FPS
     truth: Truth | None = None
+    notes: list[str] = field(default_factory=list)
 
     @property
     def num_frames(self) -> int:
@@ -66,81 +83,173 @@ class Reconstruction:
         return (self.positions - self.truth.positions).norm(dim=-1) * 100.0
 
 
-def load_trained(run: str | Path | None = None, ckpt: str | Path | None = None, steps: int | None = None):
-    """The trained MotionModule of a run folder (best.ckpt, else last.ckpt) or a checkpoint, in eval mode.
-
-    ``steps``: sample with R = steps instead of the run's ``sampler.steps`` (fewer is faster;
-    AGRoL keeps its own 5). Everything here reads the sampler from ``module.cfg``.
-    """
-    from dataclasses import replace
-
-    from ..training.run import find_checkpoint, load_module
-
-    module = load_module(Path(ckpt) if ckpt else find_checkpoint(run))
-    if steps is not None:
-        if steps < 1:
-            raise ValueError(f"--steps must be at least 1, got {steps}")
-        module.cfg.sampler = replace(module.cfg.sampler, steps=steps)
-    return module.eval()
+def check_take(tracking: Tracking, window: int) -> list[str]:
+    """Refuse a take of fewer than ``MIN_FRAMES`` frames; the warning for one shorter than a window."""
+    frames = tracking.num_frames
+    if frames < MIN_FRAMES:
+        raise TrackingError(tracking.source, f"{frames} frame(s) at 60 fps: a reconstruction needs at least {MIN_FRAMES}")
+    if frames < window + 1:
+        return [f"{frames} frames ({frames / TARGET_FPS:.2f} s) is shorter than one window of this model "
+                f"({window + 1} frames, {(window + 1) / TARGET_FPS:.2f} s): padded at the front by repeating the "
+                "first frame, as the protocol does; the first poses lean on that padding"]
+    return []
 
 
-def default_method(module) -> str:
-    """HAD for the HAN pair, else the module's only network."""
-    return module.method_names(ablations=False)[0]
+def _sparse_rows(tracking: Tracking, lo: int, hi: int) -> torch.Tensor:
+    """Protocol input rows lo .. hi - 1 (row r: tracking frames r and r + 1) -> (hi - lo, 54)."""
+    return sparse_from_trackers(tracking.positions[lo : hi + 1], tracking.rotations[lo : hi + 1])
 
 
-def pose_from_rot6d(rot6d: torch.Tensor, offsets: torch.Tensor, head: torch.Tensor
-                    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """(T, 132) predicted 6D, (22, 3) skeleton, (T, 3) tracked head -> local rotations (T, 22, 3, 3),
-    root translation (T, 3) and world positions (T, 22, 3) with the head on ``head``."""
-    joint6d = rot6d.to(offsets).unflatten(-1, (NUM_JOINTS, ROT6D_DIM))  # (T, 22, 6)
-    positions = head_aligned_positions(joint6d, offsets, head.to(offsets))
-    return rot6d_to_matrix(joint6d), positions[:, Joint.pelvis] - offsets[Joint.pelvis], positions
+def _stream_rows(tracking: Tracking, lo: int, hi: int) -> torch.Tensor:
+    """The stream's rows of frames lo .. hi - 1 (frame 0: zero velocity) -> (hi - lo, 54)."""
+    if lo == 0:
+        first = sparse_from_trackers(tracking.positions[[0, 0]], tracking.rotations[[0, 0]])
+        return torch.cat([first, _sparse_rows(tracking, 0, hi - 1)])
+    return _sparse_rows(tracking, lo - 1, hi - 1)
 
 
-@dataclass
-class _Sparse:
-    sparse: torch.Tensor  # what predict_sequences reads
+def _offline_pieces(predictor, tracking: Tracking, window: int, batch_size: int) -> Iterator[tuple[int, torch.Tensor]]:
+    """(first input row, (F, 132) 6D of rows first .. first + F - 1) per batch of protocol windows."""
+    plan = make_windows(tracking.num_frames - 1, window)
+    for first in range(0, len(plan), batch_size):
+        group = plan[first : first + batch_size]
+        lo, hi = max(0, group[0].start), group[-1].start + window
+        rows = _sparse_rows(tracking, lo, min(hi, tracking.num_frames - 1))
+        batch = torch.stack([rows[w.frame_indices(window) - lo] for w in group]).float()  # (B, N, 54)
+        output = predictor(batch)
+        yield group[0].start + group[0].keep_from, torch.cat([out[w.keep_from :] for w, out in zip(group, output)])
+
+
+def _online_pieces(predictor, tracking: Tracking, window: int, batch_size: int) -> Iterator[tuple[int, torch.Tensor]]:
+    """The same for the causal reconstructor: each frame's pose from the window ending at it."""
+    for a in range(1, tracking.num_frames, batch_size):
+        b = min(a + batch_size, tracking.num_frames)
+        lo = max(0, a - window + 1)
+        rows = _stream_rows(tracking, lo, b)
+        index = causal_window_index(torch.arange(a, b), window) - lo
+        yield a - 1, predictor(rows[index].float())[:, -1]
+
+
+def reconstruct_chunks(module, tracking: Tracking, method: str | None = None, online: bool = False,
+                       truth: Truth | None = None, batch_size: int = 64, progress: bool = False) -> Iterator[Chunk]:
+    """The take's poses in consecutive :class:`outputs.Chunk` s (module doc). ``progress``: frames done
+    on stderr (``progress.Progress``)."""
+    method = check_method(module, method)
+    window = int(module.cfg.data.window)
+    check_take(tracking, window)
+    offsets = module.offsets.detach().double().cpu()
+    predictor = sampler_predictor(module, method, NoiseMode.fixed) if online else module.predictor(method)
+    pieces = (_online_pieces if online else _offline_pieces)(predictor, tracking, window, batch_size)
+    total = tracking.num_frames - 1
+    with Progress(total, "reconstruct", "frame", enabled=progress) as bar, torch.no_grad():
+        for first, rot6d in pieces:
+            if not bool(torch.isfinite(rot6d).all()):
+                raise TrackingError(tracking.source, f"the model's output is not finite from input row {first} on "
+                                    "(a broken checkpoint, or input far outside what it was trained on)")
+            frames = slice(first + 1, first + 1 + rot6d.shape[0])  # tracking frames (row r is frame r + 1)
+            local, root, positions = pose_from_rot6d(rot6d.double().cpu(), offsets, tracking.positions[frames, 0])
+            rows = slice(first, first + rot6d.shape[0])
+            yield Chunk(time=tracking.time[frames], local_rotations=local, root_translation=root, positions=positions,
+                        tracker_positions=tracking.positions[frames], tracker_rotations=tracking.rotations[frames],
+                        truth_rotations=None if truth is None else truth.local_rotations[rows],
+                        truth_positions=None if truth is None else truth.positions[rows])
+            bar.update(rot6d.shape[0])
 
 
 def reconstruct(module, tracking: Tracking, method: str | None = None, online: bool = False,
                 truth: Truth | None = None, batch_size: int = 64) -> Reconstruction:
-    """Run ``method`` (default: :func:`default_method`) of a trained module over a take."""
-    method = method or default_method(module)
-    if method not in module.method_names():
-        raise ValueError(f"method {method!r} is not in this run; it has {module.method_names()}")
-    window = int(module.cfg.data.window)
-    if tracking.num_frames < window + 1:
-        raise TrackingError(tracking.source, f"{tracking.num_frames} frames at 60 fps ({tracking.num_frames / TARGET_FPS:.2f} s)"
-                            f" is shorter than one window: this model needs at least {window + 1} ("
-                            f"{(window + 1) / TARGET_FPS:.2f} s)")
-    offsets = module.offsets.detach().double().cpu()
-    with torch.no_grad():
-        if online:
-            from .online import NoiseMode, online_predictions, sampler_predictor, stream_sparse
+    """Run ``method`` (default: :func:`default_method`) of a trained module over a take, in memory."""
+    notes = list(tracking.notes) + check_take(tracking, int(module.cfg.data.window))
+    chunks = list(reconstruct_chunks(module, tracking, method, online, truth, batch_size))
 
-            predictor = sampler_predictor(module, method, NoiseMode.fixed)
-            rows = stream_sparse(tracking.positions, tracking.rotations)  # (T, 54): frame 0 with zero velocity
-            rot6d = online_predictions(predictor, rows, window, batch_size)[1:]
-        else:
-            rot6d = predict_sequences(module.predictor(method), [_Sparse(tracking.sparse().float())], window=window,
-                                      batch_size=batch_size)[0]
-        local, root, positions = pose_from_rot6d(rot6d.double().cpu(), offsets, tracking.positions[1:, 0])
-    return Reconstruction(time=tracking.time[1:], local_rotations=local, root_translation=root, positions=positions,
-                          offsets=offsets, tracker_positions=tracking.positions[1:], tracker_rotations=tracking.rotations[1:],
-                          method=method, fps=tracking.fps, truth=truth)
+    def cat(name: str) -> torch.Tensor:
+        return torch.cat([getattr(c, name) for c in chunks])
+
+    return Reconstruction(time=cat("time"), local_rotations=cat("local_rotations"), root_translation=cat("root_translation"),
+                          positions=cat("positions"), offsets=module.offsets.detach().double().cpu(),
+                          tracker_positions=cat("tracker_positions"), tracker_rotations=cat("tracker_rotations"),
+                          method=check_method(module, method), fps=tracking.fps, notes=notes,
+                          truth=None if truth is None else Truth(cat("truth_rotations"), cat("truth_positions")))
 
 
-def tracking_from_mocap(path: str | Path, offsets: torch.Tensor, options=None) -> tuple[Tracking, Truth]:
+@dataclass
+class WrittenTake:
+    """What :func:`reconstruct_to_files` did: frames, method, the files and, with a truth, the MPJPE (cm)."""
+
+    frames: int
+    fps: float
+    method: str
+    files: list[Path]
+    mpjpe_cm: float | None = None
+
+
+def reconstruct_to_files(module, tracking: Tracking, outputs: list[Path], method: str | None = None,
+                         online: bool = False, truth: Truth | None = None, batch_size: int = 64,
+                         progress: bool = False) -> WrittenTake:
+    """Reconstruct and write every output as the chunks come (all or none; see ``outputs.TakeWriter``).
+
+    The outputs should have been checked (``outputs.check_take_outputs``) before the input was read."""
+    method = check_method(module, method)
+    frames = tracking.num_frames - 1
+    total_cm, count = 0.0, 0
+    with TakeWriter(outputs, frames, module.offsets.detach().double().cpu(), method, tracking.fps,
+                    truth is not None) as writer:
+        for chunk in reconstruct_chunks(module, tracking, method, online, truth, batch_size, progress):
+            writer.write(chunk)
+            if truth is not None:
+                total_cm += float((chunk.positions - chunk.truth_positions).norm(dim=-1).sum()) * 100.0
+                count += chunk.positions.shape[0] * NUM_JOINTS
+    return WrittenTake(frames=frames, fps=tracking.fps, method=method, files=list(outputs),
+                       mpjpe_cm=total_cm / count if count else None)
+
+
+def tracking_from_mocap(path: str | Path, offsets: torch.Tensor, options=None, asf: str | Path | None = None
+                        ) -> tuple[Tracking, Truth]:
     """A BVH / ASF-AMC / AMASS file -> its three trackers and the truth (frames 1..), both
-    through ``offsets``, the model's skeleton, as the protocol measures them."""
+    through ``offsets``, the model's skeleton, as the protocol measures them. ``asf``: the
+    skeleton of an ``.amc`` file (default: the ``.asf`` beside it, named by its subject)."""
     from ..data.cache import ReaderOptions, convert_file
 
-    motion = convert_file(Path(path), options or ReaderOptions(), _smplh_rest(options))
+    path = Path(path)
+    options = options or ReaderOptions()
+    if path.suffix.lower() == ".amc":
+        motion = _convert_amc(path, options, asf)
+    else:
+        if asf is not None:
+            raise TrackingError(str(path), "--asf is for an .amc file")
+        motion = convert_file(path, options, _smplh_rest(options))
     local = torch.from_numpy(motion.local_rotations).double()
     trans = torch.from_numpy(motion.root_translation).double()
     tracking, positions, _ = trackers_from_motion(local, trans, offsets.double(), fps=motion.fps, source=str(path))
+    check_plausible(tracking.time.numpy(), tracking.positions.numpy(), np.zeros((tracking.num_frames, 3, 4)), str(path))
+    if not bool(torch.isfinite(positions).all()):
+        frame = int(torch.nonzero(~torch.isfinite(positions).all(-1).all(-1))[0])
+        raise TrackingError(str(path), f"frame {frame}: the body comes out non-finite (a value too large in the file?)")
     return tracking, Truth(local_rotations=local[1:], positions=positions[1:])
+
+
+def _convert_amc(path: Path, options, asf: str | Path | None):
+    """``data.cache.convert_file`` for an AMC whose ASF may sit elsewhere (``--asf``)."""
+    from ..data.cache import convert_file
+
+    beside = path.with_name(path.stem.split("_")[0] + ".asf")
+    if asf is None:
+        if not beside.is_file():
+            raise TrackingError(str(path), f"no ASF skeleton beside it (looked for {beside.name}); pass --asf FILE.asf")
+        return convert_file(path, options)
+    asf = Path(asf)
+    if not asf.is_file():
+        raise TrackingError(str(asf), "no such ASF file (--asf)")
+    if beside.resolve() == asf.resolve():
+        return convert_file(path, options)
+    # The reader finds the skeleton beside the motion: give it a folder where it is.
+    import shutil
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="had_amc_") as folder:
+        (Path(folder) / path.name).symlink_to(path.resolve())
+        shutil.copyfile(asf, Path(folder) / beside.name)
+        return convert_file(Path(folder) / path.name, options)
 
 
 def _smplh_rest(options):
@@ -151,68 +260,45 @@ def _smplh_rest(options):
     return read_smplh_rest_joints(options.smplh_model)
 
 
-# --- Output files -----------------------------------------------------------------------
-
-
-def save_npz(path: str | Path, recon: Reconstruction) -> Path:
-    """AMASS-like ``.npz``: ``poses`` (T, 66) axis-angle local rotations of the 22 joints
-    (root first, Z-up world; pad with zeros to SMPL-H's 156), ``trans`` (T, 3),
-    ``mocap_framerate``; plus ``joints`` (T, 22, 3), ``offsets``, ``joint_names``, ``time``,
-    the trackers and, with a truth, ``gt_poses`` and ``gt_joints``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    arrays = {
-        "poses": matrix_to_axis_angle(recon.local_rotations).flatten(1).numpy().astype(np.float32),
-        "trans": recon.root_translation.numpy().astype(np.float32),
-        "mocap_framerate": np.float32(recon.fps),
-        "joints": recon.positions.numpy().astype(np.float32),
-        "offsets": recon.offsets.numpy().astype(np.float32),
-        "joint_names": np.array(JOINT_NAMES),
-        "time": recon.time.numpy(),
-        "tracker_positions": recon.tracker_positions.numpy().astype(np.float32),
-        "tracker_rotations": recon.tracker_rotations.numpy().astype(np.float32),
-        "method": np.array(recon.method),
-    }
-    if recon.truth is not None:
-        arrays["gt_poses"] = matrix_to_axis_angle(recon.truth.local_rotations).flatten(1).numpy().astype(np.float32)
-        arrays["gt_joints"] = recon.truth.positions.numpy().astype(np.float32)
-    np.savez_compressed(path, **arrays)
-    return path
+# --- Reading a reconstruction back ------------------------------------------------------
 
 
 def load_npz(path: str | Path) -> Reconstruction:
-    """A reconstruction written by :func:`save_npz`."""
-    from ..geometry import axis_angle_to_matrix
-
-    with np.load(path, allow_pickle=False) as z:
+    """A reconstruction written by ``reconstruct`` (``outputs`` module doc; older (T, 66) ``poses`` too)."""
+    with open_npz(path) as z:
         missing = [k for k in ("poses", "trans", "joints", "offsets", "time", "tracker_positions", "tracker_rotations")
                    if k not in z.files]
         if missing:
             raise TrackingError(str(path), f"not a reconstruction file (no {missing}); write one with "
                                 "`reconstruct --output FILE.npz`")
-        a = {k: torch.from_numpy(z[k].astype(np.float64)) for k in z.files if z[k].dtype.kind == "f"}
+        a = {k: torch.from_numpy(numeric(z, k, path)) for k in z.files
+             if k not in ("joint_names", "method", "writer", "gender")}
         method = str(z["method"]) if "method" in z.files else "model"
+    for key, value in a.items():
+        if not bool(torch.isfinite(value).all()):
+            raise TrackingError(str(path), f"array {key!r} holds a non-finite value")
+
+    def rotations(poses: torch.Tensor) -> torch.Tensor:
+        return axis_angle_to_matrix(poses[:, : NUM_JOINTS * 3].unflatten(-1, (NUM_JOINTS, 3)))
+
     truth = None
     if "gt_poses" in a:
-        truth = Truth(local_rotations=axis_angle_to_matrix(a["gt_poses"].unflatten(-1, (NUM_JOINTS, 3))), positions=a["gt_joints"])
-    return Reconstruction(time=a["time"], local_rotations=axis_angle_to_matrix(a["poses"].unflatten(-1, (NUM_JOINTS, 3))),
-                          root_translation=a["trans"], positions=a["joints"], offsets=a["offsets"],
-                          tracker_positions=a["tracker_positions"], tracker_rotations=a["tracker_rotations"],
-                          method=method, fps=float(a.get("mocap_framerate", torch.tensor(TARGET_FPS))), truth=truth)
+        truth = Truth(local_rotations=rotations(a["gt_poses"]), positions=a["gt_joints"])
+    return Reconstruction(time=a["time"], local_rotations=rotations(a["poses"]), root_translation=a["trans"],
+                          positions=a["joints"], offsets=a["offsets"], tracker_positions=a["tracker_positions"],
+                          tracker_rotations=a["tracker_rotations"], method=method,
+                          fps=float(a.get("mocap_framerate", torch.tensor(TARGET_FPS))), truth=truth)
 
 
-def write_outputs(recon: Reconstruction, outputs: list[str | Path]) -> list[Path]:
-    """Write each output by its suffix: ``.bvh`` (:mod:`bvh_writer`) or ``.npz`` (:func:`save_npz`)."""
-    from .bvh_writer import write_bvh
-
-    written = []
-    for out in outputs:
-        out = Path(out)
-        suffix = out.suffix.lower()
-        if suffix == ".bvh":
-            written.append(write_bvh(out, recon.local_rotations, recon.root_translation, recon.offsets, recon.fps))
-        elif suffix == ".npz":
-            written.append(save_npz(out, recon))
-        else:
-            raise TrackingError(str(out), f"unsupported output {suffix!r} (use .bvh or .npz)")
-    return written
+def write_outputs(recon: Reconstruction, outputs: list[str | Path], force: bool = False) -> list[Path]:
+    """Write an in-memory reconstruction to ``.bvh`` / ``.npz`` outputs (checked first; all or none)."""
+    paths = check_take_outputs(outputs, force=force)
+    truth = recon.truth
+    chunk = Chunk(time=recon.time, local_rotations=recon.local_rotations, root_translation=recon.root_translation,
+                  positions=recon.positions, tracker_positions=recon.tracker_positions,
+                  tracker_rotations=recon.tracker_rotations,
+                  truth_rotations=None if truth is None else truth.local_rotations,
+                  truth_positions=None if truth is None else truth.positions)
+    with TakeWriter(paths, recon.num_frames, recon.offsets, recon.method, recon.fps, truth is not None) as writer:
+        writer.write(chunk)
+    return paths

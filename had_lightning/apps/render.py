@@ -4,8 +4,10 @@ The video shows the prediction beside the ground truth (when the reconstruction 
 one: ``reconstruct --from-mocap``), the prediction's joints coloured by their error from
 green (0) to red (``error_max_cm`` and more), as in the HAD paper's Fig. 4, and the three
 trackers drawn as coordinate axes (x red, y green, z blue: the SMPL body frame, so y is
-up and z forward in a T-pose). MP4 through ffmpeg when it is installed, else an animated
-GIF through Pillow. Matplotlib only, Agg backend: no display is needed.
+up and z forward in a T-pose). MP4 through ffmpeg: the system's if it has one, else the
+one the ``imageio-ffmpeg`` package ships (a dependency), so no system ffmpeg is needed;
+``.mp4`` asked for is MP4 or an error, never a GIF in its place. ``.gif`` through Pillow.
+Matplotlib only, Agg backend: no display is needed.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import torch
 
 from ..geometry import HANDS, JOINT_NAMES, PARENTS, TRACKER_NAMES, Joint
 from ..metrics.functional import JITTER_SCALE
+from .progress import Progress
 from .reconstruct import Reconstruction
 
 ERROR_CMAP = "RdYlGn_r"  # green at no error, red at error_max_cm
@@ -38,10 +41,36 @@ class RenderResult:
     format: str  # "mp4" or "gif"
 
 
-def has_ffmpeg() -> bool:
-    from matplotlib import animation
+VIDEO_SUFFIXES = (".mp4", ".gif")
 
-    return shutil.which("ffmpeg") is not None and animation.writers.is_available("ffmpeg")
+
+def ffmpeg_exe() -> str | None:
+    """The ffmpeg to write MP4 with: the system's, else imageio-ffmpeg's bundled binary, else None."""
+    system = shutil.which("ffmpeg")
+    if system:
+        return system
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        return None
+    try:
+        return imageio_ffmpeg.get_ffmpeg_exe()
+    except RuntimeError:
+        return None
+
+
+def has_ffmpeg() -> bool:
+    return ffmpeg_exe() is not None
+
+
+def check_video_path(path: str | Path) -> Path:
+    """A video output: ``.mp4`` (with an ffmpeg to write it) or ``.gif``; a ValueError line otherwise."""
+    path = Path(path)
+    if path.suffix.lower() not in VIDEO_SUFFIXES:
+        raise ValueError(f"{path}: unsupported video format {path.suffix!r} (use .mp4 or .gif)")
+    if path.suffix.lower() == ".mp4" and not has_ffmpeg():
+        raise ValueError(f"{path}: no ffmpeg to write MP4 (pip install imageio-ffmpeg, or ask for a .gif)")
+    return path
 
 
 def per_frame_jitter(positions: torch.Tensor, fps: float) -> np.ndarray:
@@ -127,40 +156,47 @@ class _Scene:
 
 
 def frame_indices(recon: Reconstruction, stride: int, start: int = 0, max_frames: int | None = None) -> list[int]:
-    frames = list(range(max(0, start), recon.num_frames, max(1, stride)))
-    return frames[:max_frames] if max_frames else frames
+    """The take frames drawn: every ``stride``-th from ``start``, at most ``max_frames`` (None: all)."""
+    if stride < 1 or (max_frames is not None and max_frames < 1):
+        raise ValueError(f"stride {stride} and max_frames {max_frames} must be at least 1")
+    frames = list(range(max(0, start), recon.num_frames, stride))
+    return frames if max_frames is None else frames[:max_frames]
 
 
 def render_video(recon: Reconstruction, path: str | Path, stride: int = 2, start: int = 0, max_frames: int | None = None,
                  error_max_cm: float = 15.0, dpi: int = 80, size: tuple[float, float] = (9.0, 4.8),
-                 fmt: str = "auto") -> RenderResult:
-    """Write the video; ``stride`` frames of the 60 fps take per video frame (2: 30 fps video).
-
-    ``fmt``: ``mp4``, ``gif`` or ``auto`` (the path's suffix; MP4 falls back to GIF, with
-    the suffix changed, when ffmpeg is missing)."""
+                 progress: bool = False) -> RenderResult:
+    """Write the video (``.mp4`` or ``.gif`` by the suffix); ``stride`` frames of the 60 fps take
+    per video frame (2: 30 fps video). ``progress``: a bar of frames drawn on stderr."""
+    import matplotlib
     from matplotlib import animation
 
-    path = Path(path)
-    fmt = (path.suffix.lower().lstrip(".") or "mp4") if fmt == "auto" else fmt
-    if fmt not in ("mp4", "gif"):
-        raise ValueError(f"video format {fmt!r}: use .mp4 or .gif")
-    if fmt == "mp4" and not has_ffmpeg():
-        fmt, path = "gif", path.with_suffix(".gif")
-    fps = recon.fps / max(1, stride)
-    writer = animation.FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"]) if fmt == "mp4" \
-        else animation.PillowWriter(fps=fps)
+    path = check_video_path(path)
+    fmt = path.suffix.lower().lstrip(".")
+    fps = recon.fps / stride
+    if fmt == "mp4":
+        matplotlib.rcParams["animation.ffmpeg_path"] = ffmpeg_exe()
+        writer = animation.FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"])
+    else:
+        writer = animation.PillowWriter(fps=fps)
     frames = frame_indices(recon, stride, start, max_frames)
     if not frames:
         raise ValueError(f"no frames to render (start {start} of {recon.num_frames})")
     path.parent.mkdir(parents=True, exist_ok=True)
     scene = _Scene(recon, error_max_cm, size, dpi)
+    bar = Progress(len(frames), f"render {path.name}", "frame", enabled=progress)
     try:
         with writer.saving(scene.fig, str(path), dpi):
             for i in frames:
                 scene.draw(i)
                 writer.grab_frame()
+                bar.update()
+    except BaseException:
+        path.unlink(missing_ok=True)  # no half-written video
+        raise
     finally:
         scene.close()
+        bar.close()
     return RenderResult(path=path, frames=len(frames), format=fmt)
 
 

@@ -1,17 +1,7 @@
-"""Tracking input: the file schema, the checks and repairs, 60 fps.
+"""Tracking input: the checks and repairs, 60 fps, the model's world.
 
-A take is, per frame, a time stamp (seconds) and the position (metres) and orientation
-(unit quaternion ``x, y, z, w``) of the three trackers ``TRACKER_NAMES``: head, left
-hand, right hand. Three file formats hold the same numbers:
-
-* CSV: a header row, then one row per frame with the columns :func:`csv_columns`
-  (``time, head_px, head_py, head_pz, head_qx, head_qy, head_qz, head_qw, left_hand_px,
-  ...``) in any order; extra columns are ignored, rows starting with ``#`` skipped, an
-  empty cell or ``nan`` is a lost sample;
-* JSON: ``{"frames": [{"time": t, "head": {"position": [x, y, z], "rotation": [x, y, z, w]},
-  "left_hand": {...}, "right_hand": {...}}, ...]}`` (``null`` for a lost value);
-* ``.npz``: ``time`` (T,), ``positions`` (T, 3, 3), ``quaternions`` (T, 3, 4), trackers in
-  the order head, left hand, right hand.
+The file formats (CSV, JSON, ``.npz``) are read and written by ``tracking_files``
+(re-exported here: ``read_tracking``, ``write_tracking``, ``csv_columns``, ``RawTracking``).
 
 What the numbers must mean, and the two coordinate conventions a file may be in, are
 in :mod:`device` (``Convention``, ``Calibration``).
@@ -24,8 +14,6 @@ listed in ``Tracking.notes``.
 
 from __future__ import annotations
 
-import csv
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,6 +24,7 @@ import torch
 from ..data.features import sparse_signal
 from ..geometry import NUM_JOINTS, TRACKER_NAMES, TRACKERS, forward_kinematics, matrix_to_quaternion, slerp_matrix
 from .device import NUM_TRACKERS, Calibration, Convention, TrackingError, to_model_world, tpose_calibration
+from .tracking_files import RawTracking, csv_columns, read_tracking, write_tracking  # noqa: F401 (re-exported)
 
 TARGET_FPS = 60.0
 #: Below this a take is too coarse to invent 60 fps motion from (as data.resample).
@@ -47,28 +36,15 @@ RATE_TOLERANCE = 0.05
 QUATERNION_TOLERANCE = 1e-3
 #: A quaternion shorter than this carries no orientation: the sample counts as lost.
 MIN_QUATERNION_NORM = 1e-6
+#: Plausible ranges: a tracker further than this from the origin (metres) is a unit or
+#: encoding fault, a quaternion longer than this is not a rotation, a time stamp beyond
+#: this (seconds; Unix time is ~1.8e9) is not a time.
+MAX_POSITION_M = 1000.0
+MAX_QUATERNION_NORM = 1000.0
+MAX_TIME_S = 1e11
 
-POSITION_FIELDS = ("px", "py", "pz")
-QUATERNION_FIELDS = ("qx", "qy", "qz", "qw")
-
-
-def csv_columns() -> list[str]:
-    """The CSV header: ``time`` then, per tracker, position and quaternion (x, y, z, w)."""
-    return ["time"] + [f"{name}_{f}" for name in TRACKER_NAMES for f in POSITION_FIELDS + QUATERNION_FIELDS]
-
-
-@dataclass
-class RawTracking:
-    """A file's numbers as written: time (T,) s, positions (T, 3, 3), quaternions (T, 3, 4) x y z w."""
-
-    time: np.ndarray
-    positions: np.ndarray
-    quaternions: np.ndarray
-    source: str = ""
-
-    @property
-    def num_frames(self) -> int:
-        return int(self.time.shape[0])
+#: Frames per block when a take is turned into the model's world.
+PREPARE_BLOCK_FRAMES = 65536
 
 
 @dataclass
@@ -109,139 +85,6 @@ def sparse_from_trackers(positions: torch.Tensor, rotations: torch.Tensor) -> to
     return sparse_signal(all_rot, all_pos)
 
 
-# --- Reading --------------------------------------------------------------------------
-
-
-def read_tracking(path: str | Path) -> RawTracking:
-    """Read a ``.csv``, ``.json`` or ``.npz`` tracking file (schema: module doc)."""
-    path = Path(path)
-    if not path.is_file():
-        raise TrackingError(str(path), "no such file")
-    suffix = path.suffix.lower()
-    readers = {".csv": _read_csv, ".json": _read_json, ".npz": _read_npz}
-    if suffix not in readers:
-        raise TrackingError(str(path), f"unsupported tracking format {suffix!r} (use .csv, .json or .npz)")
-    raw = readers[suffix](path)
-    raw.source = str(path)
-    return raw
-
-
-def _from_table(table: np.ndarray, source: str) -> RawTracking:
-    """(T, 22) columns in ``csv_columns`` order -> RawTracking."""
-    per_tracker = table[:, 1:].reshape(-1, NUM_TRACKERS, 7)  # (T, 3, px py pz qx qy qz qw)
-    return RawTracking(time=table[:, 0].copy(), positions=per_tracker[..., :3].copy(),
-                       quaternions=per_tracker[..., 3:].copy(), source=source)
-
-
-def _read_csv(path: Path) -> RawTracking:
-    with open(path, newline="", encoding="utf-8", errors="replace") as f:
-        rows = [(n, row) for n, row in enumerate(csv.reader(f), start=1)
-                if row and any(c.strip() for c in row) and not row[0].lstrip().startswith("#")]
-    if not rows:
-        raise TrackingError(str(path), "empty file")
-    header = [h.strip() for h in rows[0][1]]
-    wanted = csv_columns()
-    missing = [c for c in wanted if c not in header]
-    if missing:
-        shown = ", ".join(missing[:6]) + (f" and {len(missing) - 6} more" if len(missing) > 6 else "")
-        raise TrackingError(str(path), f"missing column(s) {shown} (the header needs: time, "
-                            "<tracker>_px/py/pz/qx/qy/qz/qw for head, left_hand, right_hand)")
-    index = [header.index(c) for c in wanted]
-    table = np.empty((len(rows) - 1, len(wanted)))
-    for r, (line, row) in enumerate(rows[1:]):
-        if len(row) < len(header):
-            raise TrackingError(str(path), f"line {line} has {len(row)} fields, the header {len(header)}")
-        for k, i in enumerate(index):
-            cell = row[i].strip()
-            try:
-                table[r, k] = float(cell) if cell else math.nan
-            except ValueError:
-                raise TrackingError(str(path), f"line {line}, column {header[i]}: {cell!r} is not a number") from None
-    return _from_table(table, str(path))
-
-
-def _read_json(path: Path) -> RawTracking:
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise TrackingError(str(path), f"not valid JSON ({err})") from None
-    frames = doc.get("frames") if isinstance(doc, dict) else None
-    if not isinstance(frames, list):
-        raise TrackingError(str(path), 'a tracking JSON is {"frames": [{"time": ..., "head": ..., ...}, ...]}')
-
-    def numbers(value, size: int, where: str) -> list[float]:
-        if value is None:
-            return [math.nan] * size
-        if not isinstance(value, list) or len(value) != size:
-            raise TrackingError(str(path), f"{where} must be a list of {size} numbers")
-        try:
-            return [math.nan if v is None else float(v) for v in value]
-        except (TypeError, ValueError):
-            raise TrackingError(str(path), f"{where} holds a non-number") from None
-
-    table = np.empty((len(frames), 1 + 7 * NUM_TRACKERS))
-    for i, frame in enumerate(frames):
-        if not isinstance(frame, dict) or "time" not in frame:
-            raise TrackingError(str(path), f"frame {i} has no 'time'")
-        row = numbers([frame["time"]], 1, f"frame {i} time")
-        for name in TRACKER_NAMES:
-            tracker = frame.get(name)
-            if tracker is not None and not isinstance(tracker, dict):
-                raise TrackingError(str(path), f"frame {i}: {name} must be {{'position': ..., 'rotation': ...}}")
-            if name not in frame:
-                raise TrackingError(str(path), f"frame {i} has no {name!r}")
-            tracker = tracker or {}
-            row += numbers(tracker.get("position"), 3, f"frame {i} {name} position")
-            row += numbers(tracker.get("rotation"), 4, f"frame {i} {name} rotation")
-        table[i] = row
-    return _from_table(table, str(path))
-
-
-def _read_npz(path: Path) -> RawTracking:
-    try:
-        z = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as err:
-        raise TrackingError(str(path), f"not a readable .npz ({err})") from None
-    with z:
-        missing = [k for k in ("time", "positions", "quaternions") if k not in z.files]
-        if missing:
-            raise TrackingError(str(path), f"missing array(s) {missing} (needs time, positions, quaternions)")
-        time, pos, quat = (np.asarray(z[k], dtype=np.float64) for k in ("time", "positions", "quaternions"))
-    t = time.shape[0] if time.ndim == 1 else -1
-    if t < 0 or pos.shape != (t, NUM_TRACKERS, 3) or quat.shape != (t, NUM_TRACKERS, 4):
-        raise TrackingError(str(path), f"time {time.shape}, positions {pos.shape}, quaternions {quat.shape} "
-                            "are not (T,), (T, 3, 3), (T, 3, 4)")
-    return RawTracking(time=time, positions=pos, quaternions=quat, source=str(path))
-
-
-# --- Writing (examples, tests, and anyone who converts their own logs) -----------------
-
-
-def write_tracking(path: str | Path, time: np.ndarray, positions: np.ndarray, quaternions: np.ndarray) -> None:
-    """Write (T,), (T, 3, 3), (T, 3, 4) as ``.csv``, ``.json`` or ``.npz`` by the suffix."""
-    path = Path(path)
-    time, positions, quaternions = (np.asarray(a, dtype=np.float64) for a in (time, positions, quaternions))
-    suffix = path.suffix.lower()
-    if suffix == ".npz":
-        np.savez(path, time=time, positions=positions, quaternions=quaternions)
-    elif suffix == ".csv":
-        table = np.concatenate([time[:, None], np.concatenate([positions, quaternions], -1).reshape(len(time), -1)], 1)
-        with open(path, "w", newline="") as f:
-            writer = csv.writer(f)
-            writer.writerow(csv_columns())
-            writer.writerows([[f"{v:.6f}" for v in row] for row in table])
-    elif suffix == ".json":
-        def clean(values: np.ndarray) -> list:
-            return [None if not math.isfinite(v) else round(float(v), 6) for v in values]
-
-        frames = [{"time": float(t)} | {name: {"position": clean(p[k]), "rotation": clean(q[k])}
-                                        for k, name in enumerate(TRACKER_NAMES)}
-                  for t, p, q in zip(time, positions, quaternions)]
-        path.write_text(json.dumps({"frames": frames}))
-    else:
-        raise TrackingError(str(path), f"unsupported tracking format {suffix!r} (use .csv, .json or .npz)")
-
-
 # --- Checking and 60 fps --------------------------------------------------------------
 
 
@@ -250,6 +93,28 @@ def tracker_validity(positions: np.ndarray, quaternions: np.ndarray) -> np.ndarr
     finite = np.isfinite(positions).all(-1) & np.isfinite(quaternions).all(-1)
     norms = np.linalg.norm(np.where(np.isfinite(quaternions), quaternions, 0.0), axis=-1)
     return finite & (norms > MIN_QUATERNION_NORM)
+
+
+def check_plausible(time: np.ndarray, positions: np.ndarray, quaternions: np.ndarray, source: str = "") -> None:
+    """One TrackingError line for the first finite number out of its plausible range
+    (``MAX_TIME_S``, ``MAX_POSITION_M``, ``MAX_QUATERNION_NORM``); NaN is a lost sample, not checked here."""
+    big_time = np.abs(time) > MAX_TIME_S
+    if big_time.any():
+        i = int(np.argmax(big_time))
+        raise TrackingError(source, f"frame {i}: time stamp {time[i]:.6g} s is beyond {MAX_TIME_S:g} s (seconds expected)")
+    with np.errstate(invalid="ignore"):
+        far = (np.abs(positions) > MAX_POSITION_M) & np.isfinite(positions)  # (T, 3, 3)
+        norms = np.linalg.norm(np.where(np.isfinite(quaternions), quaternions, 0.0) / MAX_QUATERNION_NORM, axis=-1)
+    if far.any():
+        i, k, _ = (int(v) for v in np.argwhere(far)[0])
+        value = positions[i, k][np.abs(positions[i, k]) > MAX_POSITION_M][0]
+        raise TrackingError(source, f"frame {i}: {TRACKER_NAMES[k]} position {value:.6g} is beyond +-{MAX_POSITION_M:g} m "
+                            "(metres expected)")
+    long = norms > 1.0
+    if long.any():
+        i, k = (int(v) for v in np.argwhere(long)[0])
+        raise TrackingError(source, f"frame {i}: {TRACKER_NAMES[k]} quaternion has length {float(norms[i, k]) * MAX_QUATERNION_NORM:.6g}, "
+                            f"beyond {MAX_QUATERNION_NORM:g}: not a rotation")
 
 
 def hold_last_valid(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
@@ -279,11 +144,12 @@ def prepare_tracking(
     src = raw.source
     if raw.num_frames == 0:
         raise TrackingError(src, "no frames")
-    time, positions, quats = raw.time.astype(np.float64), raw.positions.astype(np.float64), raw.quaternions.astype(np.float64)
+    time, positions, quats = (np.asarray(a, dtype=np.float64) for a in (raw.time, raw.positions, raw.quaternions))
     notes: list[str] = []
     if not np.isfinite(time).all():
         bad = int(np.argmin(np.isfinite(time)))
         raise TrackingError(src, f"frame {bad}: the time stamp is not a number")
+    check_plausible(time, positions, quats, src)
     steps = np.diff(time)
     if (steps <= 0).any():
         i = int(np.argmax(steps <= 0)) + 1
@@ -312,9 +178,16 @@ def prepare_tracking(
                      f"length by up to {float(off.max()):.3g}")
     quats = quats / norms
 
-    pos, rot = to_model_world(torch.from_numpy(positions), torch.from_numpy(quats), convention)
-    if calibration is not None:
-        pos, rot = calibration.apply(pos, rot)
+    # In blocks of frames: a 10-hour take holds only its result, not every intermediate of it.
+    pos = torch.empty(positions.shape, dtype=torch.float64)
+    rot = torch.empty((*positions.shape[:2], 3, 3), dtype=torch.float64)
+    for first in range(0, len(time), PREPARE_BLOCK_FRAMES):
+        block = slice(first, first + PREPARE_BLOCK_FRAMES)
+        p, r = to_model_world(torch.from_numpy(positions[block]), torch.from_numpy(quats[block]), convention)
+        if calibration is not None:
+            p, r = calibration.apply(p, r)
+        pos[block], rot[block] = p, r
+    del positions, quats
     t = torch.from_numpy(time)
     t, pos, rot, note = resample_tracking(t, pos, rot, fps, src)
     if note:
@@ -349,18 +222,23 @@ def resample_tracking(time: torch.Tensor, positions: torch.Tensor, rotations: to
 
 def load_tracking(path: str | Path, convention: Convention = Convention.amass, fill_gaps: bool = False,
                   calibration: Calibration | None = None, tpose_frame: int | None = None) -> Tracking:
-    """read_tracking + prepare_tracking; ``tpose_frame`` (a 60 fps frame index) calibrates
-    the orientations from a T-pose there, after any ``calibration`` file's fix."""
-    tracking = prepare_tracking(read_tracking(path), convention, fill_gaps, calibration)
-    if tpose_frame is not None:
-        if not 0 <= tpose_frame < tracking.num_frames:
-            raise TrackingError(str(path), f"--tpose-frame {tpose_frame} is outside the {tracking.num_frames} frames")
-        try:
-            fix = tpose_calibration(tracking.positions[tpose_frame], tracking.rotations[tpose_frame])
-        except TrackingError as err:
-            raise TrackingError(str(path), f"frame {tpose_frame}: {err.fault}") from None
-        tracking.positions, tracking.rotations = fix.apply(tracking.positions, tracking.rotations)
-        tracking.notes.append(f"calibrated the orientations from the T-pose at frame {tpose_frame}")
+    """read_tracking + prepare_tracking + :func:`load_calibration_frame`."""
+    return load_calibration_frame(prepare_tracking(read_tracking(path), convention, fill_gaps, calibration), tpose_frame)
+
+
+def load_calibration_frame(tracking: Tracking, tpose_frame: int | None) -> Tracking:
+    """``tpose_frame`` (a 60 fps frame index, or None: nothing) calibrates the orientations
+    from a T-pose there, after any calibration file's fix."""
+    if tpose_frame is None:
+        return tracking
+    if not 0 <= tpose_frame < tracking.num_frames:
+        raise TrackingError(tracking.source, f"--tpose-frame {tpose_frame} is outside the {tracking.num_frames} frames")
+    try:
+        fix = tpose_calibration(tracking.positions[tpose_frame], tracking.rotations[tpose_frame])
+    except TrackingError as err:
+        raise TrackingError(tracking.source, f"frame {tpose_frame}: {err.fault}") from None
+    tracking.positions, tracking.rotations = fix.apply(tracking.positions, tracking.rotations)
+    tracking.notes.append(f"calibrated the orientations from the T-pose at frame {tpose_frame}")
     return tracking
 
 

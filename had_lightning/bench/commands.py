@@ -4,16 +4,20 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
 
 def register(subparsers) -> None:
     bench = subparsers.add_parser("bench", help="speed of HAD and its peers on this machine (bench.json + table)")
-    bench.add_argument("--out", default="bench.json", help="where the results go (default: ./bench.json)")
+    bench.add_argument("--out", help="where the results go (default: ./bench.json for the full bench; "
+                       "--quick writes nothing unless --out is given, so it never replaces the shipped bench.json)")
     bench.add_argument("--quick", action="store_true", help="about a minute: tiny networks, few rounds")
     bench.add_argument("--precision", choices=("bf16", "fp32"), help="the fast path's precision (default: bf16)")
     bench.add_argument("--threads", type=int, help="intra-op threads (default: all cores; online is always 1)")
+    bench.add_argument("--no-compile-training", action="store_true",
+                       help="skip the compiled-training steps/s study (~1 min of compiling per method)")
     bench.add_argument("--size", action="append", choices=("default", "paper", "tiny"),
                        help="network sizes, first one leads (repeatable; default: default, paper)")
     bench.add_argument("--checkpoint", help="trained HAD checkpoint for the bf16 metric check "
@@ -30,6 +34,13 @@ def _bench(args: argparse.Namespace) -> int:
     from .report import render
     from .suite import BenchOptions, run_bench
 
+    if args.threads is not None and args.threads < 1:
+        print(f"error: --threads {args.threads}: need a positive number of threads", file=sys.stderr)
+        return 2
+    out = Path(args.out) if args.out else (None if args.quick else Path("bench.json"))
+    if out is not None and (out.is_dir() or not os.access(out.parent if str(out.parent) else Path("."), os.W_OK)):
+        print(f"error: --out {out}: not a writable file path", file=sys.stderr)
+        return 2
     options = BenchOptions.quick() if args.quick else BenchOptions()
     changes = {}
     if args.precision:
@@ -48,11 +59,14 @@ def _bench(args: argparse.Namespace) -> int:
         changes["compile"] = True
     if args.no_training:
         changes["training_steps"] = 0
+        changes["throughput_steps"] = 0
+    if args.no_compile_training:
+        changes["throughput_steps"] = 0
     options = replace(options, **changes)
     command = "python -m had_lightning bench" + ("".join(f" {a}" for a in sys.argv[2:]) if sys.argv[1:2] == ["bench"] else "")
     result = run_bench(options, command=command)
-    out = Path(args.out)
-    out.write_text(json.dumps(result, indent=1) + "\n")
     print(render(result))
-    print(f"\nwrote {out}")
+    if out is not None:
+        out.write_text(json.dumps(result, indent=1) + "\n")
+        print(f"\nwrote {out}")
     return 0

@@ -93,6 +93,14 @@ def render(result: dict) -> str:
                   f"{_f(t['bare_step_ms'], 0)} ms, **overhead ratio {t['overhead_ratio']:.2f}**; with a real DataLoader "
                   f"({t['data_source']}) **{100 * t['data_wait_share']:.1f} %** of the step is waiting for data "
                   f"({_f(t['data_wait_ms'], 1)} ms a batch)."]
+    if "training_throughput" in result:
+        lines += ["", "Training steps/s, eager (today's path) against `train.compile=true`, same weights and "
+                  "batch, steps interleaved (ratio = compiled / eager):", "",
+                  "| method | eager steps/s | compiled steps/s | ratio | compile s | loss rel. diff |",
+                  "|---|---:|---:|---:|---:|---:|"]
+        for name, c in result["training_throughput"].items():
+            lines.append(f"| {name} | {_f(c['eager_steps_per_s'], 2)} | {_f(c['compiled_steps_per_s'], 2)} "
+                         f"| **{c['ratio']:.2f}** | {_f(c['compile_s'], 0)} | {c['loss_rel_diff']:.1e} |")
     if "compile" in result:
         lines += ["", f"torch.compile ({fast}, cold cache):", "",
                   "| method | compile s | eager ms / pose | compiled ms / pose | speed-up | pays off after (windows) |",

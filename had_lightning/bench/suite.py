@@ -10,6 +10,7 @@ from pathlib import Path
 
 import torch
 
+from ..config import Method
 from ..data.datamodule import REPO_ROOT
 from .sampling import HAN_SIZES, MODELS, batch_scaling, han_size_study, offline_costs, size_config, size_entry
 
@@ -28,6 +29,10 @@ class BenchOptions:
     training_steps: int = 4  # measured steps per round (plus one warm-up)
     training_rounds: int = 3
     training_size: str = "default"
+    # Steps/s of each method's training, eager against train.compile (0: skip). The quick
+    # mode times the tiny size and only AGRoL-MLP (the cheapest compile), so that the test stays short.
+    throughput_steps: int = 6
+    throughput_methods: tuple[str, ...] = ("had", "agrol", "agrol_mlp", "avatarposer")
     compile: bool = False  # cold torch.compile of HAD and AGRoL at the first size (~3 min more)
     han_sizes: bool = True  # HAD at smaller HANs against AGRoL
     kernels: bool = True
@@ -41,7 +46,8 @@ class BenchOptions:
     def quick(cls) -> BenchOptions:
         """Seconds, not minutes: tiny networks, one thread, few rounds, no checkpoint (the test's run)."""
         return cls(sizes=("tiny",), threads=1, rounds=2, peak_size=512, scaling_batches=(1, 4), online_frames=8,
-                   training_steps=2, training_rounds=1, training_size="tiny", accuracy=False)
+                   training_steps=2, training_rounds=1, training_size="tiny", accuracy=False,
+                   throughput_steps=2, throughput_methods=("agrol_mlp",))
 
 
 def _log(message: str) -> None:
@@ -80,6 +86,7 @@ def _run(options: BenchOptions, command: str) -> dict:
     from .pair import pair_against_two_calls
     from .peak import matmul_peaks
     from .profile import sampler_time_by_op
+    from .throughput import training_throughput
     from .training import training_cost
 
     started = time.perf_counter()
@@ -139,6 +146,13 @@ def _run(options: BenchOptions, command: str) -> dict:
         if options.training_size == "tiny":
             tcfg = replace(tcfg, data=replace(tcfg.data, batch_size=8))
         result["training"] = asdict(training_cost(tcfg, options.training_steps, options.training_rounds, options.cache))
+    if options.throughput_steps:
+        _log(f"training steps/s, eager against train.compile: {', '.join(options.throughput_methods)}")
+        tcfg = size_config(options.training_size)
+        if options.training_size == "tiny":
+            tcfg = replace(tcfg, data=replace(tcfg.data, batch_size=8))
+        result["training_throughput"] = training_throughput(
+            tcfg, options.throughput_steps, tuple(Method(m) for m in options.throughput_methods))
     if options.compile:
         _log("torch.compile (cold cache)")
         result["compile"] = compile_gain(cfg, batch, options.rounds, fast)

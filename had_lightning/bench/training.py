@@ -137,7 +137,7 @@ def bare_steps(module: MotionModule, batch: dict[str, torch.Tensor], steps: int,
         optimizer.zero_grad(set_to_none=True)
         total.backward()
         if clip:
-            torch.nn.utils.clip_grad_norm_(module.parameters(), clip)
+            module.configure_gradient_clipping(optimizer, clip, "norm")
         optimizer.step()
         out.append(time.perf_counter() - start)
     return out

@@ -9,6 +9,8 @@ in the file: they come from the body model, ``J_regressor @ v_template`` (betas 
 
 from __future__ import annotations
 
+import io
+
 import pickle
 from pathlib import Path
 
@@ -58,7 +60,9 @@ def read_smplh_rest_joints(model_path: str | Path) -> np.ndarray:
     return joints
 
 
-def read_amass(path: str | Path, rest_joints: np.ndarray, fps: float | None = None) -> SourceMotion:
+def read_amass(
+    path: str | Path, rest_joints: np.ndarray, fps: float | None = None, content: bytes | None = None
+) -> SourceMotion:
     """Read an AMASS take.
 
     Args:
@@ -66,6 +70,7 @@ def read_amass(path: str | Path, rest_joints: np.ndarray, fps: float | None = No
         rest_joints: (22, 3) SMPL-H rest joints, from ``read_smplh_rest_joints``.
         fps: frame rate; None takes the file's ``mocap_framerate`` (or
             ``mocap_frame_rate``, the SMPL-X release's name for it).
+        content: the file's bytes, when it does not come from ``path`` (a zip member).
 
     Returns:
         ``SourceMotion`` on the 22 SMPL joints (``JOINT_NAMES``, ``PARENTS``), Z-up,
@@ -77,7 +82,7 @@ def read_amass(path: str | Path, rest_joints: np.ndarray, fps: float | None = No
     rest_joints = np.asarray(rest_joints, dtype=np.float64)
     if rest_joints.shape != (NUM_JOINTS, 3):
         raise ValueError(f"rest_joints must be ({NUM_JOINTS}, 3), got {rest_joints.shape}")
-    data = _load_npz(path_str, ("poses", "trans", *FRAMERATE_KEYS))
+    data = _load_npz(path_str, ("poses", "trans", *FRAMERATE_KEYS), content=content)
     rate_key = next((key for key in FRAMERATE_KEYS if key in data), None)
     if rate_key is None:
         raise MocapError(path_str, "no mocap_framerate: skipped as a shape file (AMASS shape.npz), not a take")
@@ -111,10 +116,12 @@ def read_amass(path: str | Path, rest_joints: np.ndarray, fps: float | None = No
     )
 
 
-def _load_npz(path: str, keys: tuple[str, ...], allow_pickle: bool = False) -> dict[str, np.ndarray]:
-    """The arrays among ``keys`` that the ``.npz`` has (others in it are never unpacked)."""
+def _load_npz(
+    path: str, keys: tuple[str, ...], allow_pickle: bool = False, content: bytes | None = None
+) -> dict[str, np.ndarray]:
+    """The arrays among ``keys`` that the ``.npz`` (file, or ``content`` bytes) has; others are never unpacked."""
     try:
-        with np.load(path, allow_pickle=allow_pickle) as archive:
+        with np.load(path if content is None else io.BytesIO(content), allow_pickle=allow_pickle) as archive:
             return {key: archive[key] for key in keys if key in archive.files}
     except (OSError, ValueError, EOFError, pickle.UnpicklingError) as error:
         raise MocapError(path, f"cannot read as .npz ({error})") from error

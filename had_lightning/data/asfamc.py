@@ -84,10 +84,10 @@ def acclaim_euler(angles: np.ndarray, order: str, degrees: bool) -> np.ndarray:
     return euler_to_matrix(tensor, order[::-1].upper(), degrees=degrees).numpy()
 
 
-def read_asf(path: str | Path) -> AsfSkeleton:
-    """Read an ASF skeleton; a fault raises ``MocapError``."""
+def read_asf(path: str | Path, text: str | None = None) -> AsfSkeleton:
+    """Read an ASF skeleton (``text``: its content, when not read from ``path``); a fault raises ``MocapError``."""
     path_str = str(path)
-    lines = _read_lines(path_str)
+    lines = _read_lines(path_str, text)
     sections = _split_sections(lines)
     degrees, metres_per_unit = _parse_units(sections.get("units", []), path_str)
     root = _parse_keyed(sections.get("root", []))
@@ -126,7 +126,7 @@ def read_asf(path: str | Path) -> AsfSkeleton:
 
 
 def read_amc(
-    amc_path: str | Path, asf: str | Path | AsfSkeleton | None = None, fps: float | None = None
+    amc_path: str | Path, asf: str | Path | AsfSkeleton | None = None, fps: float | None = None, text: str | None = None
 ) -> SourceMotion:
     """Read an AMC motion on its ASF skeleton.
 
@@ -135,6 +135,7 @@ def read_amc(
         asf: the skeleton, or its path; None looks beside the AMC for the subject's
             ASF (``01_01.amc`` -> ``01.asf``).
         fps: frame rate; None means ``CMU_AMC_FPS`` (AMC files have no rate).
+        text: the AMC's content, when it does not come from ``amc_path`` (a zip member).
 
     Returns:
         ``SourceMotion`` (metres, the ASF's Y-up axes, ``skeleton_kind="asf"``): joint
@@ -147,7 +148,7 @@ def read_amc(
         fps = CMU_AMC_FPS
     elif not fps > 0:
         raise MocapError(path_str, f"non-positive fps {fps:g} given")
-    columns = _parse_amc(path_str, skeleton)  # bone name -> (T, len(dof))
+    columns = _parse_amc(path_str, skeleton, text)  # bone name -> (T, len(dof))
     degrees = skeleton.angles_in_degrees
 
     names, parents, offsets = _joint_tree(skeleton)
@@ -216,15 +217,15 @@ def _resolve_skeleton(amc_path: str, asf: str | Path | AsfSkeleton | None) -> As
         amc = Path(amc_path)
         candidate = amc.with_name(amc.stem.split("_")[0] + ".asf")
         if not candidate.is_file():
-            raise MocapError(amc_path, f"no ASF skeleton found (looked for {candidate.name} beside it); pass asf")
+            raise MocapError(amc_path, f"no ASF skeleton found (looked for {candidate.name} beside it); put the subject's ASF file there")
         asf = candidate
     return read_asf(asf)
 
 
-def _read_lines(path: str) -> list[str]:
-    """Non-empty lines with ``#`` comments removed, stripped."""
+def _read_lines(path: str, text: str | None = None) -> list[str]:
+    """Non-empty lines with ``#`` comments removed, stripped (of ``text``, or of the file)."""
     try:
-        text = Path(path).read_text(encoding="utf-8", errors="replace")
+        text = Path(path).read_text(encoding="utf-8", errors="replace") if text is None else text
     except OSError as error:
         raise MocapError(path, f"cannot read the file ({error.strerror})") from error
     lines = [line.split("#", 1)[0].strip() for line in text.splitlines()]
@@ -346,14 +347,14 @@ def _make_bone(name: str, parent: str, block: dict[str, list[str]], degrees: boo
     )
 
 
-def _parse_amc(path: str, skeleton: AsfSkeleton) -> dict[str, np.ndarray]:
+def _parse_amc(path: str, skeleton: AsfSkeleton, text: str | None = None) -> dict[str, np.ndarray]:
     """AMC text -> {bone: values (T, len(dof))} for the root and every bone it lists."""
     widths = {bone.name: len(bone.dof) for bone in skeleton.bones}
     widths[ROOT_NAME] = len(skeleton.root_order)
     rows: dict[str, list[list[str]]] = {name: [] for name in widths}
     frames_of: dict[str, list[int]] = {name: [] for name in widths}
     frame_numbers: list[int] = []
-    for line in _read_lines(path):
+    for line in _read_lines(path, text):
         if line.startswith(":"):  # :FULLY-SPECIFIED, :DEGREES (the ASF's units rule)
             continue
         tokens = line.split()

@@ -6,84 +6,84 @@ line: the file, then the fault):
 * any rotation channel order per joint, read from its ``CHANNELS`` line
   (``Zrotation Xrotation Yrotation`` means ``R = Rz @ Rx @ Ry``: intrinsic, the first
   listed axis outermost), with or without position channels;
-* position channels on the root: ``root_translation = (OFFSET + channels) * scale``;
-* position channels on any other joint only when they hold one value for the whole
-  take (some exporters write the bone's translation on every joint): that value is
-  added to the joint's OFFSET, by the same rule as the root's. ``SourceMotion`` has
-  no per-frame translation below the root, so moving ones are a fault;
+* position channels *replace* the joint's OFFSET on their axes (as MotionBuilder and
+  Blender read them): the root's are its world position per frame; on any other joint
+  they must hold one value for the whole take (studio exports, bandai2's among them,
+  write the bone's translation on every joint), which becomes the joint's offset.
+  ``SourceMotion`` has no per-frame translation below the root, so a joint whose
+  position moves is a fault naming the joint and by how much;
+* a dummy root (all of its channels zero over the take, one child joint: bandai2's
+  ``joint_Root``) is folded away and its child, the pelvis, becomes the root;
 * ``End Site`` blocks become joints named ``<parent>_end`` with identity rotation;
-* any length unit: ``unit_scale`` metres per file unit, or guessed from the rest
-  pose's height (``guess_unit_scale``).
+* any length unit: ``unit_scale`` metres per file unit, or ``unit`` (``auto`` guesses
+  from the posed body, a name is checked against it: see ``units``);
+* values that are not finite, or absurd (``MAX_ABS_DEGREES``, ``MAX_ABS_POSITION``), are
+  refused naming the frame and the column.
 
 The MOTION block is converted to numbers in one numpy call (``np.loadtxt``; a slower
 Python pass runs only to name the bad frame of a broken file); a 4 MB Daz file reads
-in about 0.1 s.
+in about 0.1 s. Euler angles -> matrices stays in torch (``geometry.euler_to_matrix``):
+``scipy.spatial.transform.Rotation.from_euler(...).as_matrix()`` gives the same
+matrices (to 7e-16) but measured 3.4x slower on 179 k rotations (0.18 s against 0.05 s).
 """
 
 from __future__ import annotations
 
 import io
 import re
-from dataclasses import dataclass, field
 from itertools import chain
 from pathlib import Path
 
 import numpy as np
-import torch
 
-from ..geometry.rotations import euler_to_matrix
+from . import units
+from .bvh_channels import (  # noqa: F401 (the limits are re-exported)
+    CONSTANT_TOLERANCE,
+    MAX_ABS_DEGREES,
+    MAX_ABS_POSITION,
+    _check_magnitudes,
+    _constant_joint_positions,
+    _fold_dummy_root,
+    _Joint,
+    _local_rotations,
+    _root_position,
+)
 from .motion import MocapError, SourceMotion, SourceSkeleton
+from .units import UNIT_WORDS, UNITS, scaled
 
-#: Metres per file unit of the length units BVH files come in, in the order tried.
-#: CMU's own unit is ASF's: ``length 0.45`` in an ASF means 1 unit = 1/0.45 inch.
-METRES_PER_UNIT: dict[str, float] = {
-    "metres": 1.0,
-    "centimetres": 0.01,
-    "millimetres": 0.001,
-    "inches": 0.0254,
-    "CMU units": 0.0254 / 0.45,
-}
-#: An adult's rest-pose height (lowest to highest joint along the up axis) in metres;
-#: the ranges this gives for the units above do not overlap, so at most one fits.
-PLAUSIBLE_HEIGHT_M: tuple[float, float] = (1.2, 2.2)
+#: Metres per file unit by long name (the short names ``--unit`` takes are ``units.UNITS``).
+METRES_PER_UNIT: dict[str, float] = {UNIT_WORDS[name]: scale for name, scale in UNITS.items()}
 #: Headers print Frame Time to about six digits (0.0083333), so 1 / Frame Time lands a
 #: little off the rate the file was made at; within this relative distance of a whole
 #: number we take the whole number. 29.97 fps (NTSC) is 1e-3 from 30 and stays.
 FPS_ROUNDING_TOLERANCE: float = 2e-4
-#: Non-root position channels that vary less than this (file units) count as constant.
-CONSTANT_TOLERANCE: float = 1e-6
 UP_AXIS = "y"  # every BVH we know of (CMU, Daz, MotionBuilder, 3ds Max) is Y-up
-_AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
 _CHANNEL = re.compile(r"^([XYZ])(position|rotation)$", re.IGNORECASE)
 _MOTION = re.compile(r"^[ \t]*MOTION[ \t]*\r?$", re.MULTILINE)
 _HEADER = re.compile(r"\s*Frames:\s*(\S+)\s+Frame\s+Time:\s*(\S+)[^\n]*")
 
 
-@dataclass
-class _Joint:
-    """One ``ROOT``/``JOINT``/``End Site`` block as written in the file."""
-
-    name: str
-    parent: int
-    offset: np.ndarray = field(default_factory=lambda: np.zeros(3))  # (3,) file units
-    channels: list[str] = field(default_factory=list)  # e.g. ["Zrotation", "Xrotation", ...]
-    first_column: int = 0  # column of its first channel in a MOTION row
-    is_end_site: bool = False
-
-
 def read_bvh(
-    path: str | Path, fps: float | None = None, unit_scale: float | None = None, skeleton_kind: str = ""
+    path: str | Path,
+    fps: float | None = None,
+    unit_scale: float | None = None,
+    skeleton_kind: str = "",
+    unit: str | None = "auto",
+    text: str | None = None,
 ) -> SourceMotion:
     """Read a BVH file.
 
     Args:
-        path: the ``.bvh`` file.
+        path: the ``.bvh`` file (with ``text`` given, only its name in messages: a zip member).
         fps: frame rate; None takes ``1 / Frame Time`` from the header, rounded to a
             whole number when within ``FPS_ROUNDING_TOLERANCE`` (then a non-positive
             frame time is a fault; with ``fps`` given the header's is not used).
-        unit_scale: metres per file unit (0.01 for centimetres); None guesses it from
-            the rest-pose height, see ``guess_unit_scale``.
+        unit_scale: metres per file unit (0.01 for centimetres), taken as given; it wins
+            over ``unit``.
         skeleton_kind: stored on the result; it names the retarget mapping.
+        unit: ``auto`` (guessed from the posed body), a name of ``units.UNITS`` (checked
+            against the body), or None to leave every length in file units.
+        text: the file's content, when it does not come from ``path`` on disk.
 
     Returns:
         ``SourceMotion`` with ``local_rotations`` (T, J, 3, 3) float64 and
@@ -91,13 +91,14 @@ def read_bvh(
         axes, ``up_axis="y"``.
     """
     path_str = str(path)
-    text = _read_text(path_str)
+    text = _read_text(path_str) if text is None else _checked_text(text, path_str)
     motion_line = _MOTION.search(text)
     if motion_line is None:
         raise MocapError(path_str, "truncated: no MOTION section after the HIERARCHY")
     joints = _parse_hierarchy(text[: motion_line.start()].split(), path_str)
     num_columns = _assign_columns(joints)
     values, frame_time = _parse_motion(text[motion_line.end() :], num_columns, len(joints), path_str)  # (T, C)
+    _check_magnitudes(joints, values, path_str)
 
     if fps is None:
         if not frame_time > 0:
@@ -106,52 +107,41 @@ def read_bvh(
     elif not fps > 0:
         raise MocapError(path_str, f"non-positive fps {fps:g} given")
 
-    offsets = np.stack([joint.offset for joint in joints])  # (J, 3) file units
-    root_position = _root_position(joints[0], values)  # (T, 3) file units
-    offsets = offsets + _constant_joint_positions(joints, values, path_str)
-    if unit_scale is None:
-        unit_scale = guess_unit_scale(offsets, [joint.parent for joint in joints], path_str)
-    elif not unit_scale > 0:
-        raise MocapError(path_str, f"non-positive unit_scale {unit_scale:g} given")
-
-    skeleton = SourceSkeleton(
-        names=[joint.name for joint in joints],
-        parents=[joint.parent for joint in joints],
-        offsets=offsets * unit_scale,
-    )
-    return SourceMotion(
-        skeleton=skeleton,
-        local_rotations=_local_rotations(joints, values),
-        root_translation=root_position * unit_scale,
+    rotations = _local_rotations(joints, values)  # (T, J, 3, 3)
+    joints, rotations = _fold_dummy_root(joints, values, rotations)
+    offsets = _constant_joint_positions(joints, values, path_str)  # (J, 3) file units
+    motion = SourceMotion(
+        skeleton=SourceSkeleton(names=[j.name for j in joints], parents=[j.parent for j in joints], offsets=offsets),
+        local_rotations=rotations,
+        root_translation=_root_position(joints[0], values),  # (T, 3) file units
         fps=float(fps),
         up_axis=UP_AXIS,
         source_path=path_str,
         skeleton_kind=skeleton_kind,
     )
+    if unit_scale is not None:
+        if not unit_scale > 0:
+            raise MocapError(path_str, f"non-positive unit_scale {unit_scale:g} given")
+        return scaled(motion, unit_scale)
+    if unit is None:
+        return motion
+    return scaled(motion, units.unit_scale(motion, unit, path_str))
 
 
 def guess_unit_scale(offsets: np.ndarray, parents: list[int], path: str = "") -> float:
-    """Metres per file unit, from the rest pose's height.
+    """Metres per file unit of an *upright* rest pose (offsets (J, 3) file units, parents first).
 
-    The height is the spread of the rest-pose joints (End Sites included) along Y, the
-    up axis: about 1.5-2.0 in metres, 150-200 in centimetres, 25-35 in CMU units (a
-    T-pose measures from toe tip to head top, a little under standing height). The
-    first unit of ``METRES_PER_UNIT`` that puts it inside ``PLAUSIBLE_HEIGHT_M`` wins;
-    none fits (a child, a hand rig) -> ``MocapError``, pass ``unit_scale`` instead.
-
-    Args:
-        offsets: (J, 3) rest offsets in file units, root entry its rest position.
-        parents: parent per joint, parents first.
+    The reader does not use this (it judges the posed body, ``units.body_height``); it
+    is for skeletons without motion, such as a rest pose written by ``apps.bvh_writer``.
     """
-    positions = np.zeros_like(offsets)  # (J, 3) rest positions
-    for j, parent in enumerate(parents):
-        positions[j] = offsets[j] if parent < 0 else positions[parent] + offsets[j]
-    height = float(np.ptp(positions[:, _AXIS_INDEX[UP_AXIS.upper()]]))
-    low, high = PLAUSIBLE_HEIGHT_M
-    for scale in METRES_PER_UNIT.values():
-        if low <= height * scale <= high:
-            return scale
-    raise MocapError(path, f"cannot guess the length unit from a rest height of {height:g} file units; pass unit_scale")
+    rest = SourceMotion(
+        skeleton=SourceSkeleton(names=[str(j) for j in range(len(parents))], parents=list(parents), offsets=offsets),
+        local_rotations=np.broadcast_to(np.eye(3), (1, len(parents), 3, 3)).copy(),
+        root_translation=offsets[:1].copy(),
+        fps=1.0,
+        up_axis=UP_AXIS,
+    )
+    return units.unit_scale(rest, "auto", path)
 
 
 def _rate_from_frame_time(frame_time: float) -> float:
@@ -166,6 +156,10 @@ def _read_text(path: str) -> str:
         text = Path(path).read_text(encoding="utf-8", errors="replace")
     except OSError as error:
         raise MocapError(path, f"cannot read the file ({error.strerror})") from error
+    return _checked_text(text, path)
+
+
+def _checked_text(text: str, path: str) -> str:
     if not text.strip():
         raise MocapError(path, "empty file")
     return text
@@ -324,53 +318,3 @@ def _checked_table(data: str, num_columns: int, num_joints: int, path: str) -> n
     except ValueError as error:
         raise MocapError(path, f"non-numeric value in MOTION ({error})") from error
     return values.reshape(len(rows), num_columns)  # (T, C)
-
-
-def _position_columns(joint: _Joint) -> dict[int, int]:
-    """Axis index (0, 1, 2) -> MOTION column, for the joint's position channels."""
-    return {
-        _AXIS_INDEX[channel[0].upper()]: joint.first_column + k
-        for k, channel in enumerate(joint.channels)
-        if channel[1:].lower() == "position"
-    }
-
-
-def _root_position(root: _Joint, values: np.ndarray) -> np.ndarray:
-    """(T, 3) root position in file units: OFFSET plus its position channels."""
-    position = np.broadcast_to(root.offset, (values.shape[0], 3)).copy()
-    for axis, column in _position_columns(root).items():
-        position[:, axis] += values[:, column]
-    return position
-
-
-def _constant_joint_positions(joints: list[_Joint], values: np.ndarray, path: str) -> np.ndarray:
-    """(J, 3) constant non-root position channels, to add to the offsets; moving ones fail."""
-    extra = np.zeros((len(joints), 3))
-    for j, joint in enumerate(joints[1:], start=1):
-        for axis, column in _position_columns(joint).items():
-            channel = values[:, column]
-            if np.ptp(channel) > CONSTANT_TOLERANCE:
-                raise MocapError(
-                    path,
-                    f"joint {joint.name} has moving position channels; only the root may translate",
-                )
-            extra[j, axis] = channel[0]
-    return extra
-
-
-def _local_rotations(joints: list[_Joint], values: np.ndarray) -> np.ndarray:
-    """(T, J, 3, 3) float64 from the rotation channels, one Euler call per axis order."""
-    num_frames = values.shape[0]
-    rotations = np.broadcast_to(np.eye(3), (num_frames, len(joints), 3, 3)).copy()
-    by_order: dict[str, tuple[list[int], list[list[int]]]] = {}
-    for j, joint in enumerate(joints):
-        order = "".join(c[0].upper() for c in joint.channels if c[1:].lower() == "rotation")
-        if order:  # End Sites and channel-less joints keep the identity
-            columns = [joint.first_column + k for k, c in enumerate(joint.channels) if c[1:].lower() == "rotation"]
-            indices, column_lists = by_order.setdefault(order, ([], []))
-            indices.append(j)
-            column_lists.append(columns)
-    for order, (indices, column_lists) in by_order.items():
-        angles = torch.from_numpy(values[:, np.array(column_lists)])  # (T, J_order, len(order)) degrees
-        rotations[:, indices] = euler_to_matrix(angles, order, degrees=True).numpy()
-    return rotations

@@ -8,9 +8,11 @@ Layout of a cache folder::
     skeleton.npz         offsets (22, 3): the canonical skeleton (mean over training takes)
     stats.npz            mean, std (132,): target normalisation from the training split
 
-Every file is written to a temporary name and renamed into place, so an interruption
-or a bad input never leaves a half-written entry. Unchanged inputs (same size, mtime
-and converter version) are skipped on the next run.
+Sources are folders or zip archives (``sources.py``; members are read in place). Every
+file is written to a temporary name and renamed into place, so an interruption or a bad
+input never leaves a half-written entry, and no value that is not finite is written.
+Unchanged inputs (a file's size and mtime, a zip member's size and CRC-32, the reader
+options and the converter version) are skipped on the next run.
 """
 
 from __future__ import annotations
@@ -18,27 +20,34 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import sys
 import tempfile
+from collections import Counter
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
-from typing import Callable, Iterable
+from pathlib import Path, PurePosixPath
+from typing import Callable
 
 import numpy as np
 import torch
 
 from ..geometry import MOTION_DIM, matrix_to_rot6d
 from ..threads import torch_threads
+from .convert import ReaderOptions, check_values, convert_file, read_any, read_source  # noqa: F401 (re-exported)
 from .motion import MocapError, Motion22
-from .resample import joint_jumps, drop_synthetic_tpose, resample
-from .retarget import SkeletonMapping, detect_mapping, load_mapping, retarget
+from .resample import joint_jumps
+from .retarget import load_mapping
+from .sources import MOTION_SUFFIXES, MotionItem, SourceError, content_hash, discover  # noqa: F401 (re-exported)
 from .splits import EXCLUDED, SIDES, SplitSpec, assign_sides
+from .summary import format_summary, summary_rows  # noqa: F401 (re-exported)
+from .units import check_unit
 
 #: Bump when the conversion changes, so old cache entries are rebuilt.
-CONVERTER_VERSION = 4
-MOTION_SUFFIXES = (".bvh", ".amc", ".npz")
+CONVERTER_VERSION = 6
 #: Normalisation floor: a 6D component with a smaller spread is treated as constant
 #: (CMU ASF knees have one dof, so parts of their 6D never move).
 STD_FLOOR = 1e-2
+#: ``prepare`` converts in this many processes at most (the conversion is CPU-bound).
+MAX_WORKERS = 2
 
 
 @dataclass
@@ -55,6 +64,7 @@ class TakeEntry:
     error: str = ""
     note: str = ""
     max_jump_deg: float = 0.0  # largest joint rotation change between two frames: flags broken files
+    source: str = ""  # the first folder of the take id (cmu, bandai2): ``data info`` sums minutes by it
 
 
 @dataclass
@@ -62,6 +72,8 @@ class PrepareReport:
     entries: list[TakeEntry] = field(default_factory=list)
     converted: int = 0
     reused: int = 0
+    notes: list[str] = field(default_factory=list)  # one line each: mixed frame rates in a zip
+    left_out: dict[str, int] = field(default_factory=dict)  # folder -> takes the split's ``folders: none`` skips
 
     @property
     def failed(self) -> list[TakeEntry]:
@@ -72,79 +84,20 @@ class PrepareReport:
         return [e for e in self.entries if e.file and e.split in SIDES]
 
 
-@dataclass
-class ReaderOptions:
-    """How to read files: rate override, SMPL-H model for AMASS, extra skeleton mappings."""
-
-    fps: float | None = None
-    smplh_model: str | None = None
-    mappings: list[str] = field(default_factory=list)
-
-
-def discover(sources: Iterable[Path]) -> list[tuple[Path, Path]]:
-    """(source root, file) for every motion file under the sources, sorted."""
-    found = []
-    for root in sources:
-        root = Path(root)
-        if not root.exists():
-            raise FileNotFoundError(f"source folder {root} does not exist")
-        for path in sorted(root.rglob("*")):
-            if path.suffix.lower() in MOTION_SUFFIXES and path.is_file():
-                found.append((root, path))
-    return found
-
-
-def take_id(root: Path, path: Path) -> str:
-    return path.relative_to(root).with_suffix("").as_posix()
-
-
-def read_any(path: Path, options: ReaderOptions, rest_joints: np.ndarray | None = None):
-    """Read one motion file of any supported format into a SourceMotion."""
-    suffix = path.suffix.lower()
-    if suffix == ".bvh":
-        from .bvh import read_bvh
-
-        return read_bvh(path, fps=options.fps)
-    if suffix == ".amc":
-        from .asfamc import read_amc
-
-        return read_amc(path, None, fps=options.fps)
-    if suffix == ".npz":
-        from .amass import read_amass
-
-        if rest_joints is None:
-            raise MocapError(str(path), "an AMASS file needs the SMPL-H model: pass --smplh PATH")
-        return read_amass(path, rest_joints, fps=options.fps)
-    raise MocapError(str(path), f"unsupported file type {suffix!r}")
-
-
-def convert_file(path: Path, options: ReaderOptions, rest_joints=None, mappings: list[SkeletonMapping] = ()) -> Motion22:
-    """One file -> a 60 fps Motion22 on its own (per-sequence) skeleton."""
-    source = read_any(path, options, rest_joints)
-    # A caller that passes only ``options`` still gets its user mappings.
-    mappings = list(mappings) or [load_mapping(m) for m in options.mappings]
-    mapping = detect_mapping(source, mappings)
-    motion = drop_synthetic_tpose(retarget(source, mapping))
-    motion = resample(motion)
-    if motion.num_frames < 2:
-        raise MocapError(str(path), f"only {motion.num_frames} frame(s) at 60 fps; need at least 2")
-    return motion
-
-
-def _fingerprint(path: Path, options: ReaderOptions) -> str:
-    parts = [str(CONVERTER_VERSION), str(options.fps), str(sorted(options.mappings))]
-    files = [path]
-    if path.suffix.lower() == ".amc":
-        files += sorted(path.parent.glob("*.asf"))
-    if path.suffix.lower() == ".npz" and options.smplh_model:
-        files.append(Path(options.smplh_model))  # the rest joints come from the model
-    for f in files:
-        st = f.stat()
-        parts.append(f"{f.name}:{st.st_size}:{st.st_mtime_ns}")
+def _fingerprint(item: MotionItem, options: ReaderOptions) -> str:
+    parts = [str(CONVERTER_VERSION), str(options.fps), options.unit, str(sorted(options.mappings)), item.identity()]
+    if item.suffix == ".amc":
+        if item.member:
+            asf = item.sibling(PurePosixPath(item.member).stem.split("_")[0] + ".asf")
+            parts.append(asf.identity() if asf else "no-asf")
+        else:
+            parts += [MotionItem(take="", path=f).identity() for f in sorted(item.path.parent.glob("*.asf"))]
+    if item.suffix == ".npz" and options.smplh_model and Path(options.smplh_model).is_file():
+        parts.append(MotionItem(take="", path=Path(options.smplh_model)).identity())  # the rest joints
     # An edited mapping YAML changes the conversion: hash its content (mtimes can tie).
     for m in sorted(options.mappings):
         if Path(m).is_file():
-            parts.append(hashlib.sha1(Path(m).read_bytes()).hexdigest())
+            parts.append(content_hash(Path(m)))
     return hashlib.sha1("|".join(parts).encode()).hexdigest()[:16]
 
 
@@ -176,145 +129,209 @@ def prepare(
     split: SplitSpec,
     options: ReaderOptions | None = None,
     progress: bool = True,
+    workers: int = 1,
 ) -> PrepareReport:
-    """Convert every clip under ``sources`` into the cache at ``out``; see module doc."""
+    """Convert every clip under ``sources`` into the cache at ``out``; see module doc.
+
+    Raises ``SourceError`` (one line) before any conversion when a source is missing or
+    unreadable or ``out`` cannot be written; a bad file is skipped and listed instead.
+    ``workers`` > 1 converts in that many processes (at most ``MAX_WORKERS``).
+    """
     options = options or ReaderOptions()
+    check_unit(options.unit)
     out = Path(out)
     # Conversion is many small tensor ops: one thread is as fast on an idle machine and
     # up to 10x faster on a busy one (measured), so prepare runs single-threaded.
     with torch_threads(1):
-        return _prepare(sources, out, split, options, progress)
+        return _prepare(sources, out, split, options, progress, max(1, min(int(workers), MAX_WORKERS)))
 
 
-def _prepare(sources: list[Path], out: Path, split: SplitSpec, options: ReaderOptions, progress: bool) -> PrepareReport:
-    old = {e["take"]: e for e in load_manifest(out).get("takes", [])} if (out / "manifest.json").exists() else {}
-    files = discover(sources)
-    ids = [take_id(root, path) for root, path in files]
+def check_writable(out: Path) -> None:
+    """Create ``out`` and prove a file can be made in it; ``SourceError`` otherwise."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=out, prefix=".write-test-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as error:
+        raise SourceError(f"{out}: cannot write the cache folder ({error.strerror or error})") from error
+
+
+def _prepare(sources: list[Path], out: Path, split: SplitSpec, options: ReaderOptions, progress: bool,
+             workers: int) -> PrepareReport:
+    try:
+        old = {e["take"]: e for e in load_manifest(out)["takes"]} if (out / "manifest.json").exists() else {}
+    except ValueError:
+        old = {}  # an unreadable manifest: convert everything again and write a good one
+    items = discover(sources)
+    left_out = Counter(item.take.split("/", 1)[0] for item in items if split.leaves_out(item.take))
+    items = [item for item in items if not split.leaves_out(item.take)]
+    ids = [item.take for item in items]
     if len(set(ids)) != len(ids):
-        dupes = sorted({i for i in ids if ids.count(i) > 1})
-        raise ValueError(f"take ids collide across sources: {dupes[:5]}")
+        counts = Counter(ids)
+        raise SourceError(f"take ids collide across sources: {sorted(i for i, n in counts.items() if n > 1)[:5]}")
     sides = assign_sides(split, ids)
     rest_joints = None
-    if options.smplh_model and any(p.suffix.lower() == ".npz" for _, p in files):
+    if options.smplh_model and any(item.suffix == ".npz" and sides[item.take] != EXCLUDED for item in items):
         from .amass import read_smplh_rest_joints
 
         rest_joints = read_smplh_rest_joints(options.smplh_model)
     mappings = [load_mapping(m) for m in options.mappings]
+    check_writable(out)  # the last check before any conversion
 
     report = PrepareReport()
-    iterator = zip(ids, files)
-    if progress:
-        from tqdm import tqdm
-
-        iterator = tqdm(list(iterator), desc="prepare", unit="file")
-    for tid, (root, path) in iterator:
-        side = sides[tid]
-        fingerprint = _fingerprint(path, options)
-        entry = TakeEntry(take=tid, source_file=str(path.resolve()), split=side, fingerprint=fingerprint)
+    todo: list[tuple[MotionItem, TakeEntry]] = []
+    for item in items:
+        side = sides[item.take]
+        entry = TakeEntry(take=item.take, source_file=item.name if item.member else str(item.path.resolve()),
+                          split=side, fingerprint="", source=item.take.split("/", 1)[0])
+        report.entries.append(entry)
         if side == EXCLUDED:
-            entry.note = split.exclude.get(tid, "not in the split")
-            report.entries.append(entry)
+            entry.note = split.exclude.get(item.take, "not in the split")
             continue
-        previous = old.get(tid)
-        if previous and previous.get("fingerprint") == fingerprint and previous.get("file") and (out / previous["file"]).exists():
+        entry.fingerprint = _fingerprint(item, options)
+        previous = old.get(item.take)
+        if previous and previous.get("fingerprint") == entry.fingerprint and previous.get("file") and (out / previous["file"]).exists():
             kept = TakeEntry(**{k: previous[k] for k in TakeEntry.__dataclass_fields__ if k in previous})
-            kept.split = side
-            report.entries.append(kept)
+            kept.split, kept.source = side, entry.source
+            report.entries[-1] = kept
             report.reused += 1
             continue
-        try:
-            motion = convert_file(path, options, rest_joints, mappings)
-        except MocapError as err:
-            entry.error = str(err)
-            report.entries.append(entry)
-            continue
-        rel = f"sequences/{tid.replace('/', '__')}.npz"
-        rot6d = matrix_to_rot6d(torch.from_numpy(motion.local_rotations)).numpy().astype(np.float32)
-        _save_npz(out / rel, local_rot6d=rot6d, root_translation=motion.root_translation.astype(np.float32),
-                  offsets=motion.offsets.astype(np.float32), fps=np.float32(motion.fps))
-        entry.file = rel
-        entry.mapping = motion.meta.get("mapping", "")
-        entry.source_fps = float(motion.meta.get("source_fps", motion.fps))
-        entry.frames = motion.num_frames
-        entry.minutes = motion.num_frames / motion.fps / 60.0
-        entry.max_jump_deg = round(float(joint_jumps(motion.local_rotations).max()), 1)
-        if motion.meta.get("dropped_lead_in_frames"):
-            entry.note = f"dropped {motion.meta['dropped_lead_in_frames']} synthetic lead-in frame(s)"
-        report.entries.append(entry)
-        report.converted += 1
+        todo.append((item, entry))
 
+    for (item, entry), result in zip(todo, _convert_all([i for i, _ in todo], options, rest_joints, mappings,
+                                                        workers, progress)):
+        if isinstance(result, str):
+            entry.error = result
+            continue
+        _store(out, entry, result)
+        report.converted += 1
+    report.notes += _frame_rate_notes(report.entries)
+    report.left_out = dict(left_out)
     _write_dataset_files(out, report, split)
     return report
+
+
+def _convert_all(items: list[MotionItem], options: ReaderOptions, rest_joints, mappings, workers: int, progress: bool):
+    """Yield, in order, a Motion22 or the one-line error of each item (in ``workers`` processes)."""
+    bar = None
+    if progress and items:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(items), desc="prepare", unit="file", file=sys.stderr)
+    if workers > 1 and len(items) >= 8 * workers:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                 initializer=_worker_init) as pool:
+            results = pool.map(_convert_one, items, [options] * len(items), [rest_joints] * len(items),
+                               [mappings] * len(items), chunksize=16)
+            for result in results:
+                if bar is not None:
+                    bar.update()
+                yield result
+    else:
+        for item in items:
+            result = _convert_one(item, options, rest_joints, mappings)
+            if bar is not None:
+                bar.update()
+            yield result
+    if bar is not None:
+        bar.close()
+
+
+def _worker_init() -> None:
+    torch.set_num_threads(1)
+
+
+def _convert_one(item: MotionItem, options: ReaderOptions, rest_joints, mappings) -> Motion22 | str:
+    try:
+        return convert_file(item, options, rest_joints, mappings)
+    except MocapError as err:
+        return str(err)
+
+
+def _store(out: Path, entry: TakeEntry, motion: Motion22) -> None:
+    """Write one converted take (checked finite first) and fill its manifest entry."""
+    rel = f"sequences/{entry.take.replace('/', '__')}.npz"
+    rot6d = matrix_to_rot6d(torch.from_numpy(motion.local_rotations)).numpy().astype(np.float32)
+    arrays = dict(local_rot6d=rot6d, root_translation=motion.root_translation.astype(np.float32),
+                  offsets=motion.offsets.astype(np.float32), fps=np.float32(motion.fps))
+    bad = [key for key, value in arrays.items() if not np.isfinite(value).all()]
+    if bad:  # check_values saw float64; float32 can still overflow
+        entry.error = f"{entry.source_file}: non-finite {', '.join(bad)} after conversion; not cached"
+        return
+    _save_npz(out / rel, **arrays)
+    entry.file = rel
+    entry.mapping = motion.meta.get("mapping", "")
+    entry.source_fps = float(motion.meta.get("source_fps", motion.fps))
+    entry.frames = motion.num_frames
+    entry.minutes = motion.num_frames / motion.fps / 60.0
+    entry.max_jump_deg = round(float(joint_jumps(motion.local_rotations).max()), 1)
+    if motion.meta.get("dropped_lead_in_frames"):
+        entry.note = f"dropped {motion.meta['dropped_lead_in_frames']} synthetic lead-in frame(s)"
+
+
+def _frame_rate_notes(entries: list[TakeEntry]) -> list[str]:
+    """One line per zip whose members come at more than one frame rate."""
+    rates: dict[str, Counter] = {}
+    for e in entries:
+        if e.file and ".zip:" in e.source_file:
+            rates.setdefault(e.source_file.split(".zip:", 1)[0] + ".zip", Counter())[round(e.source_fps, 3)] += 1
+    return [
+        f"{archive}: members at mixed frame rates ({', '.join(f'{n} at {r:g} fps' for r, n in sorted(c.items()))}); "
+        "each was resampled to 60 fps from its own header rate (pass --fps to override them all)"
+        for archive, c in rates.items() if len(c) > 1
+    ]
 
 
 def _write_dataset_files(out: Path, report: PrepareReport, split: SplitSpec) -> None:
     train = [e for e in report.usable if e.split == "train"]
     if train:
-        offsets, frames = [], []
-        for e in train:
-            with np.load(out / e.file) as z:
-                offsets.append(z["offsets"].astype(np.float64))
-                frames.append(z["local_rot6d"][1:].reshape(-1, MOTION_DIM).astype(np.float64))
+        # Two passes over the takes (mean, then spread about it): memory stays one take's,
+        # not the whole training set's (4 h of bandai2 + CMU is 0.7 GB in float64).
+        offsets, total, count = [], np.zeros(MOTION_DIM), 0
+        for frames in _training_frames(out, train, offsets):
+            total += frames.sum(axis=0)
+            count += len(frames)
+        mean = total / count
+        spread = np.zeros(MOTION_DIM)
+        for frames in _training_frames(out, train):
+            spread += ((frames - mean) ** 2).sum(axis=0)
+        std = np.maximum(np.sqrt(spread / count), STD_FLOOR)
         # The canonical skeleton: one body for ground truth and prediction alike (protocol).
         _save_npz(out / "skeleton.npz", offsets=np.mean(offsets, axis=0).astype(np.float32))
-        data = np.concatenate(frames)
-        std = np.maximum(data.std(axis=0), STD_FLOOR)
-        _save_npz(out / "stats.npz", mean=data.mean(axis=0).astype(np.float32), std=std.astype(np.float32))
+        _save_npz(out / "stats.npz", mean=mean.astype(np.float32), std=std.astype(np.float32))
     manifest = {
         "version": CONVERTER_VERSION,
         "split": split.name,
+        "left_out": report.left_out,
         "takes": [asdict(e) for e in report.entries],
     }
     atomic_write(out / "manifest.json", lambda tmp: Path(tmp).write_text(json.dumps(manifest, indent=1)))
 
 
+def _training_frames(out: Path, train: list[TakeEntry], offsets: list | None = None):
+    """Yield each training take's (T - 1, 132) float64 targets (and collect its offsets)."""
+    for e in train:
+        with np.load(out / e.file) as z:
+            if offsets is not None:
+                offsets.append(z["offsets"].astype(np.float64))
+            yield z["local_rot6d"][1:].reshape(-1, MOTION_DIM).astype(np.float64)
+
+
 def load_manifest(cache: Path) -> dict:
+    """The cache's manifest; ``FileNotFoundError`` if absent, ``ValueError`` (one line) if unreadable."""
     path = Path(cache) / "manifest.json"
     if not path.exists():
         raise FileNotFoundError(f"no dataset cache at {cache} (run `python -m had_lightning data prepare`)")
-    return json.loads(path.read_text())
-
-
-def summary_rows(manifest: dict) -> list[dict]:
-    """Sequences and minutes per source skeleton and split, plus totals."""
-    table: dict[tuple[str, str], list[float]] = {}
-    for e in manifest["takes"]:
-        if not e.get("file") or e["split"] not in SIDES:
-            continue
-        key = (e.get("mapping") or "?", e["split"])
-        cell = table.setdefault(key, [0, 0.0])
-        cell[0] += 1
-        cell[1] += e["minutes"]
-    rows = []
-    for source in sorted({k[0] for k in table}):
-        row = {"source": source}
-        for side in SIDES:
-            n, m = table.get((source, side), [0, 0.0])
-            row[side] = (n, m)
-        rows.append(row)
-    total = {"source": "all"}
-    for side in SIDES:
-        total[side] = (sum(r[side][0] for r in rows), sum(r[side][1] for r in rows))
-    rows.append(total)
-    return rows
-
-
-def format_summary(manifest: dict) -> str:
-    rows = summary_rows(manifest)
-    minutes = sum(rows[-1][s][1] for s in SIDES) or 1.0
-    lines = ["| source | train | val | test | total |", "|---|---|---|---|---|"]
-    for r in rows:
-        cells = [f"{r[s][0]} seq, {r[s][1]:.2f} min" for s in SIDES]
-        n = sum(r[s][0] for s in SIDES)
-        m = sum(r[s][1] for s in SIDES)
-        lines.append(f"| {r['source']} | " + " | ".join(cells) + f" | {n} seq, {m:.2f} min |")
-    share = " / ".join(f"{s} {100 * rows[-1][s][1] / minutes:.0f}%" for s in SIDES)
-    lines.append(f"\nsplit by minutes: {share}")
-    excluded = [e for e in manifest["takes"] if e["split"] == EXCLUDED]
-    failed = [e for e in manifest["takes"] if e.get("error")]
-    if excluded:
-        lines.append(f"excluded: {len(excluded)} (" + "; ".join(f"{e['take']}: {e.get('note', '')}" for e in excluded[:5]) + ")")
-    if failed:
-        lines.append(f"failed: {len(failed)}")
-        lines += [f"  {e['error']}" for e in failed]
-    return "\n".join(lines)
+    try:
+        manifest = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ValueError(f"{path}: not a readable manifest ({error}); run `data prepare` again") from error
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("takes"), list) or not all(
+        isinstance(e, dict) and {"take", "split"} <= set(e) for e in manifest["takes"]
+    ):
+        raise ValueError(f"{path}: not a manifest of this project (no list of takes); run `data prepare` again")
+    return manifest

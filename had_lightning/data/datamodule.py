@@ -17,22 +17,29 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 
 
 def default_mocap_root() -> str:
-    """The bundled CMU data: ``$HAD_MOCAP_ROOT`` or ``../shared/data/mocap`` beside the repo."""
+    """The bundled mocap root: ``$HAD_MOCAP_ROOT`` or ``../shared/data/mocap`` beside the repo.
+
+    As a source it gives both datasets: ``cmu/`` (BVH, ASF/AMC files) and
+    ``bandai2/data.zip`` (read in place), take ids ``cmu/...`` and ``bandai2/data/...``.
+    """
     return os.environ.get("HAD_MOCAP_ROOT", str(REPO_ROOT.parent / "shared" / "data" / "mocap"))
 
 
 @dataclass
 class DataConfig:
-    # Folders of motion files (BVH, ASF/AMC, AMASS npz). Default: the bundled CMU data.
+    # Folders or zips of motion files (BVH, ASF/AMC, AMASS npz). Default: the mocap root,
+    # i.e. CMU (cmu/) and bandai2 (bandai2/data.zip, CC BY-NC 4.0: non-commercial).
     sources: list[str] = field(default_factory=lambda: [default_mocap_root()])
     # Where the converted cache lives; one folder per dataset/split.
-    cache_dir: str = str(REPO_ROOT / "cache" / "bundled")
-    # Split file (configs/data/splits/*.yaml).
-    split: str = str(REPO_ROOT / "configs" / "data" / "splits" / "bundled.yaml")
+    cache_dir: str = str(REPO_ROOT / "cache" / "cmu_bandai2")
+    # Split file (configs/data/splits/*.yaml); bundled.yaml is the CMU-only one.
+    split: str = str(REPO_ROOT / "configs" / "data" / "splits" / "cmu_bandai2.yaml")
     # SMPL-H model file (.npz) whose rest joints AMASS takes are posed with.
     smplh_model: str | None = None
     # Override every file's frame rate (None: trust the header).
     fps: float | None = None
+    # BVH length unit: auto (a mapping's unit:, else from the posed body), m, cm, mm, in, cmu.
+    unit: str = "auto"
     # User skeleton mappings (YAML) tried before the bundled ones.
     mappings: list[str] = field(default_factory=list)
     # canonical (protocol) or per_sequence.
@@ -60,7 +67,8 @@ class MotionDataModule(L.LightningDataModule):
         if self.config.auto_prepare and not (cache / "manifest.json").exists():
             report = prepare(
                 [Path(s) for s in self.config.sources], cache, load_split(self.config.split),
-                ReaderOptions(fps=self.config.fps, smplh_model=self.config.smplh_model, mappings=list(self.config.mappings)),
+                ReaderOptions(fps=self.config.fps, smplh_model=self.config.smplh_model, mappings=list(self.config.mappings),
+                              unit=self.config.unit),
             )
             if not report.usable:
                 raise RuntimeError(f"no take converted into {cache}")

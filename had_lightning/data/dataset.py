@@ -37,19 +37,35 @@ class Normalizer:
 
 
 class MotionCache:
-    """A prepared dataset folder (see ``cache.py``), loaded once into memory."""
+    """A prepared dataset folder (see ``cache.py``), loaded once into memory.
 
-    def __init__(self, root: str | Path, skeleton: SkeletonPolicy = SkeletonPolicy.canonical) -> None:
+    ``offsets`` (22, 3) and ``normalizer``: the canonical skeleton and the target
+    normalisation to use instead of the folder's ``skeleton.npz`` / ``stats.npz`` (a
+    trained run brings its own: scoring it on a folder without training takes needs no
+    statistics of that folder). Without them the folder must hold both files.
+    """
+
+    def __init__(self, root: str | Path, skeleton: SkeletonPolicy = SkeletonPolicy.canonical,
+                 offsets: torch.Tensor | None = None, normalizer: Normalizer | None = None) -> None:
         self.root = Path(root)
         self.manifest = load_manifest(self.root)
         self.policy = SkeletonPolicy(skeleton)
-        skel_path = self.root / "skeleton.npz"
-        if not skel_path.exists():
-            raise FileNotFoundError(f"{self.root}: no skeleton.npz (the split has no training takes?)")
-        with np.load(skel_path) as z:
-            self.offsets = torch.from_numpy(z["offsets"]).double()  # (22, 3) canonical skeleton
-        with np.load(self.root / "stats.npz") as z:
-            self.normalizer = Normalizer(torch.from_numpy(z["mean"]), torch.from_numpy(z["std"]))
+        if offsets is not None:
+            self.offsets = torch.as_tensor(offsets).double()  # (22, 3) the caller's canonical skeleton
+        else:
+            skel_path = self.root / "skeleton.npz"
+            if not skel_path.exists():
+                raise FileNotFoundError(f"{self.root}: no skeleton.npz (the split has no training takes?)")
+            with np.load(skel_path) as z:
+                self.offsets = torch.from_numpy(z["offsets"]).double()  # (22, 3) canonical skeleton
+        if normalizer is not None:
+            self.normalizer = normalizer
+        else:
+            stats_path = self.root / "stats.npz"
+            if not stats_path.exists():
+                raise FileNotFoundError(f"{self.root}: no stats.npz (the split has no training takes?)")
+            with np.load(stats_path) as z:
+                self.normalizer = Normalizer(torch.from_numpy(z["mean"]), torch.from_numpy(z["std"]))
         self._features: dict[str, SequenceFeatures] = {}
 
     def takes(self, split: str) -> list[dict]:
@@ -80,24 +96,35 @@ class MotionCache:
 
 
 class CropDataset(Dataset):
-    """Random ``window``-frame crops of the training takes (shorter takes are dropped).
+    """Random ``window``-frame crops of the training takes; short takes are front-padded.
+
+    A take shorter than the window (40 % of bandai2's clips are under 196 frames at
+    60 fps) is used whole, padded at the front by repeating its first frame (sparse
+    input, target and positions alike), exactly as the protocol's evaluation pads a
+    short sequence (``evaluation.loop.make_windows``). Input and target are padded alike
+    (the first frame held), so the loss needs no mask and sees every row. Such a take
+    counts as T crops (T its frames): between one crop (every window equally likely)
+    and N (every frame equally likely), so its frames are neither lost nor repeated N
+    times. Takes of a window or more are drawn in proportion to the crops they hold.
 
     Crops are a pure function of (seed, epoch, index), so a resumed or multi-process run
-    sees exactly the crops an uninterrupted single-process run sees. Takes are drawn in
-    proportion to the number of crops they hold.
+    sees exactly the crops an uninterrupted single-process run sees.
     """
 
     def __init__(self, sequences: list[SequenceFeatures], window: int, samples_per_epoch: int, seed: int = 0):
-        self.sequences = [s for s in sequences if s.num_frames >= window]
+        self.sequences = [s for s in sequences if s.num_frames >= 1]
         if not self.sequences:
-            raise ValueError(f"no training take has {window} frames")
+            raise ValueError("no training take has a frame")
         self.window = window
         self.samples_per_epoch = samples_per_epoch
         self.seed = seed
         self.epoch = 0
-        starts = np.array([s.num_frames - window + 1 for s in self.sequences], dtype=np.float64)
-        self._weights = starts / starts.sum()
+        frames = np.array([s.num_frames for s in self.sequences], dtype=np.float64)
+        starts = np.maximum(frames - window + 1, 1)  # a short take has one (padded) crop
+        weights = np.where(frames >= window, starts, frames)
+        self._weights = weights / weights.sum()
         self._starts = starts.astype(np.int64)
+        self.num_short = int((frames < window).sum())
 
     def set_epoch(self, epoch: int) -> None:
         self.epoch = int(epoch)
@@ -110,11 +137,14 @@ class CropDataset(Dataset):
         k = int(rng.choice(len(self.sequences), p=self._weights))
         start = int(rng.integers(self._starts[k]))
         seq = self.sequences[k]
-        window = slice(start, start + self.window)
+        if seq.num_frames >= self.window:
+            rows = slice(start, start + self.window)
+        else:  # front padding: rows before the take read its first frame
+            rows = (torch.arange(self.window) - (self.window - seq.num_frames)).clamp_min(0)
         return {
-            "sparse": seq.sparse[window],  # (N, 54)
-            "motion": seq.rot6d[window],  # (N, 132), not normalised
-            "positions": seq.positions[window],  # (N, 22, 3)
+            "sparse": seq.sparse[rows],  # (N, 54)
+            "motion": seq.rot6d[rows],  # (N, 132), not normalised
+            "positions": seq.positions[rows],  # (N, 22, 3)
             # Seeds this sample's diffusion step and noise: a sample is trained the same
             # whichever process or batch it lands in (resume, DDP).
             "noise_seed": torch.tensor(int(rng.integers(2**62)), dtype=torch.int64),

@@ -67,8 +67,11 @@ def joint_jumps(rotations: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(cos, -1, 1))).max(axis=1)
 
 
-#: A first frame that jumps more than this to the second is not motion (degrees).
+#: A first frame that jumps more than this to the second is not motion (degrees, per
+#: frame at JUMP_REFERENCE_FPS or faster; a slower take's frames are further apart, so the
+#: angles scale with the frame time: bandai2's wrists turn 18 deg per frame at 30 fps).
 TPOSE_JUMP_DEG = 15.0
+JUMP_REFERENCE_FPS = 60.0
 #: The lead-in after such a frame ends where the jumps fall below this floor (degrees)
 #: or below 4x the take's median jump, whichever is higher; at most MAX_LEAD_IN frames.
 LEAD_IN_FLOOR_DEG = 5.0
@@ -82,15 +85,16 @@ def drop_synthetic_tpose(motion: Motion22) -> Motion22:
     MotionBuilder BVHs a fixed pose with a few round angles, the Daz BVHs a reference
     pose somewhere else in the room, after which the first ~4 frames blend into the
     take. Such a start is told apart by its first jump (more than ``TPOSE_JUMP_DEG``
-    for some joint); the frames are then dropped up to the first jump that looks like
-    motion again.
+    for some joint, scaled up for takes slower than ``JUMP_REFERENCE_FPS``); the frames
+    are then dropped up to the first jump that looks like motion again.
     """
     if motion.num_frames < 3:
         return motion
     jumps = joint_jumps(motion.local_rotations[: int(2 * motion.fps) + 2])
-    if jumps[0] <= TPOSE_JUMP_DEG:
+    per_frame = max(1.0, JUMP_REFERENCE_FPS / motion.fps)  # 2 at 30 fps, 1 at 60 and 120 fps
+    if jumps[0] <= TPOSE_JUMP_DEG * per_frame:
         return motion
-    calm = max(LEAD_IN_FLOOR_DEG, 4 * float(np.median(jumps)))
+    calm = max(LEAD_IN_FLOOR_DEG * per_frame, 4 * float(np.median(jumps)))
     first = 1
     while first < min(MAX_LEAD_IN, len(jumps)) and jumps[first] > calm:
         first += 1

@@ -20,6 +20,13 @@ moving with a). The retargeted take then has
 With the per-sequence skeleton the retargeted joints therefore land on the source
 joints up to bone-length changes inside merged spans (measured in the tests).
 
+A source whose zero pose is not its T-pose (bandai2: every bone along its joint's own
+axis) declares its joints' T-pose frames in the mapping (``rest_frames:``, see
+``apply_rest_frames``); the source is re-expressed in world-aligned T-pose frames first,
+so the rotations that come out do not depend on the rest frames it chose (the leaves'
+twist included, which no rest geometry shows; ``tests/test_rest_invariance.py``). A
+mapping may also name the files' length unit (``unit: cm``).
+
 Frames: the source world is turned to Z-up by pre-multiplying the root orientation
 and translation (``Y_UP_TO_Z_UP``), which leaves the body frame SMPL's (Y up, facing
 +Z), exactly like AMASS.
@@ -27,7 +34,7 @@ and translation (``Y_UP_TO_Z_UP``), which leaves the body frame SMPL's (Y up, fa
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
@@ -37,6 +44,7 @@ import yaml
 
 from ..geometry import JOINT_NAMES, NUM_JOINTS, PARENTS, Joint, forward_kinematics, global_to_local
 from .motion import MocapError, Motion22, SourceMotion
+from .units import UNITS
 
 #: x' = x, y' = -z, z' = y: a Y-up world (BVH, ASF) seen in the Z-up world of AMASS.
 Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
@@ -58,6 +66,11 @@ class TargetPoint:
 class SkeletonMapping:
     name: str
     points: dict[str, TargetPoint]  # target joint name -> point
+    # Source joint -> (3, 3) its frame in the standard T-pose: columns are the body-frame
+    # (SMPL: +X left, +Y up, +Z forward) directions of its local x, y, z axes. Empty: the
+    # source's zero pose is its T-pose (CMU). See ``apply_rest_frames``.
+    rest_frames: dict[str, np.ndarray] = field(default_factory=dict)
+    unit: str | None = None  # the files' length unit (``units.UNITS`` name), None: --unit / auto
 
     @property
     def source_joints(self) -> set[str]:
@@ -83,7 +96,44 @@ def parse_mapping(data: dict, origin: str = "<mapping>") -> SkeletonMapping:
             points[target] = TargetPoint(attach=a, towards=b, at=float(spec.get("at", 0.5)))
         else:
             raise MocapError(origin, f"joint {target!r}: expected a source joint name or {{between: [a, b], at: f}}")
-    return SkeletonMapping(name=str(data.get("name", Path(origin).stem)), points=points)
+    unit = data.get("unit")
+    if unit is not None:
+        if str(unit) not in UNITS:
+            raise MocapError(origin, f"unit: unknown unit {unit!r}; use one of {', '.join(UNITS)}")
+        unit = str(unit)
+    frames = {str(joint): _rest_frame(spec, origin, str(joint)) for joint, spec in (data.get("rest_frames") or {}).items()}
+    return SkeletonMapping(name=str(data.get("name", Path(origin).stem)), points=points, rest_frames=frames, unit=unit)
+
+
+#: Words a ``rest_frames`` entry may use for a body-frame direction.
+DIRECTION_WORDS: dict[str, tuple[float, float, float]] = {
+    "left": (1.0, 0.0, 0.0), "right": (-1.0, 0.0, 0.0), "up": (0.0, 1.0, 0.0), "down": (0.0, -1.0, 0.0),
+    "forward": (0.0, 0.0, 1.0), "back": (0.0, 0.0, -1.0),
+}
+
+
+def _rest_frame(spec, origin: str, joint: str) -> np.ndarray:
+    """``[x_dir, y_dir, z_dir]`` (words or 3-vectors) -> (3, 3) rotation with those columns."""
+    where = f"rest_frames: {joint}"
+    if not isinstance(spec, (list, tuple)) or len(spec) != 3:
+        raise MocapError(origin, f"{where}: expected the T-pose directions of the local [x, y, z] axes")
+    columns = []
+    for item in spec:
+        if isinstance(item, str):
+            if item not in DIRECTION_WORDS:
+                raise MocapError(origin, f"{where}: unknown direction {item!r}; use {', '.join(DIRECTION_WORDS)} or [x, y, z]")
+            columns.append(DIRECTION_WORDS[item])
+        else:
+            try:
+                columns.append(tuple(float(v) for v in item))
+            except (TypeError, ValueError):
+                raise MocapError(origin, f"{where}: {item!r} is neither a direction word nor [x, y, z]") from None
+    frame = np.array(columns, dtype=np.float64).T  # (3, 3), columns = local axes
+    if frame.shape != (3, 3) or not np.isfinite(frame).all():
+        raise MocapError(origin, f"{where}: each direction needs three finite numbers")
+    if not np.allclose(frame.T @ frame, np.eye(3), atol=1e-6) or np.linalg.det(frame) < 0:
+        raise MocapError(origin, f"{where}: the three directions must be orthonormal and right-handed")
+    return frame
 
 
 def load_mapping(name_or_path: str | Path) -> SkeletonMapping:
@@ -94,11 +144,11 @@ def load_mapping(name_or_path: str | Path) -> SkeletonMapping:
     try:
         text = resources.files(__package__).joinpath(f"mappings/{name_or_path}.yaml").read_text()
     except FileNotFoundError:
-        raise MocapError(str(name_or_path), "no such skeleton mapping (bundled: daz, mb, max, asf, amass)") from None
+        raise MocapError(str(name_or_path), f"no such skeleton mapping (bundled: {', '.join(BUNDLED_MAPPINGS)})") from None
     return parse_mapping(yaml.safe_load(text), f"{name_or_path}.yaml")
 
 
-BUNDLED_MAPPINGS = ("daz", "mb", "max", "asf", "amass")
+BUNDLED_MAPPINGS = ("daz", "mb", "max", "asf", "amass", "bandai2")
 
 
 def detect_mapping(motion: SourceMotion, extra: list[SkeletonMapping] = ()) -> SkeletonMapping:
@@ -119,6 +169,7 @@ def detect_mapping(motion: SourceMotion, extra: list[SkeletonMapping] = ()) -> S
 def retarget(motion: SourceMotion, mapping: SkeletonMapping | None = None) -> Motion22:
     """SourceMotion (any skeleton, Y- or Z-up) -> Motion22 on the 22-joint tree, Z-up world."""
     mapping = mapping or detect_mapping(motion)
+    motion = apply_rest_frames(motion, mapping)
     skel = motion.skeleton
     missing = sorted(mapping.source_joints - set(skel.names))
     if missing:
@@ -174,6 +225,38 @@ def retarget(motion: SourceMotion, mapping: SkeletonMapping | None = None) -> Mo
         source_path=motion.source_path,
         meta={"mapping": mapping.name},
     )
+
+
+def apply_rest_frames(motion: SourceMotion, mapping: SkeletonMapping) -> SourceMotion:
+    """Re-express a source whose zero pose is not its T-pose in frames that are.
+
+    A rig may choose any rest frame per joint (bandai2's lie along each bone); the same
+    motion then has other channel values and offsets. With Q_j the joint's declared
+    T-pose frame (``mapping.rest_frames``; a joint not listed keeps its parent's, the
+    root the world's), the world-aligned rig has
+
+        L_j = Q_parent L'_j Q_j^T,   offset_j = Q_parent offset'_j,
+
+    so its zero pose is the T-pose and every later step sees what a CMU file gives:
+    the rotations that come out do not depend on the rest frames the source chose,
+    twist of the leaves (head, wrists, feet) included, which no rest geometry shows.
+    """
+    if not mapping.rest_frames:
+        return motion
+    skel = motion.skeleton
+    unknown = sorted(set(mapping.rest_frames) - set(skel.names))
+    if unknown:
+        raise MocapError(motion.source_path, f"mapping {mapping.name!r} gives rest_frames for joints the file lacks: {unknown}")
+    frames = np.zeros((len(skel.names), 3, 3))
+    for j, (name, parent) in enumerate(zip(skel.names, skel.parents)):
+        inherited = np.eye(3) if parent < 0 else frames[parent]
+        frames[j] = mapping.rest_frames.get(name, inherited)
+    parent_frames = np.stack([np.eye(3) if p < 0 else frames[p] for p in skel.parents])  # (J, 3, 3)
+    local = parent_frames @ motion.local_rotations @ np.swapaxes(frames, -1, -2)  # (T, J, 3, 3)
+    offsets = np.einsum("jab,jb->ja", parent_frames, skel.offsets)
+    root = skel.parents.index(-1)
+    offsets[root] = skel.offsets[root]  # the root's rest position is in world axes already
+    return replace(motion, skeleton=replace(skel, offsets=offsets), local_rotations=local)
 
 
 #: The standard T-pose every source's rest is turned into, as the direction of each bone

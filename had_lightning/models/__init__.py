@@ -16,7 +16,7 @@ from torch import nn
 from .agrol import AGRoL, AGRoLConfig, AGRoLMLP
 from .avatarposer import AvatarPoser, AvatarPoserConfig
 from .blocks import BasicBlock, TimestepEmbedder, sinusoidal_embedding
-from .han import HAN, HANConfig, HANOutput, HeadKind, table2_variants, upper_body_feature_mask
+from .han import HAN, HANConfig, HANOutput, HeadKind, HMRPartition, TFPUpsample, table2_variants, upper_body_feature_mask
 
 
 class ModelKind(str, Enum):
@@ -85,6 +85,8 @@ __all__ = [
     "HANConfig",
     "HANOutput",
     "HeadKind",
+    "HMRPartition",
+    "TFPUpsample",
     "ModelConfig",
     "ModelKind",
     "ParameterRow",

@@ -37,6 +37,22 @@ class HeadKind(str, Enum):
     ap = "ap"  # Accurate Prediction: upper body from f_I, lower body from f_T
 
 
+class TFPUpsample(str, Enum):
+    """How TFP brings a scale's ceil(N/s) frames back to N (the paper: "MLP", Eq. 5)."""
+
+    time_mlp = "time_mlp"  # a learned dense map over time: Linear(N/s -> N), SiLU, Linear(N -> N)
+    # Linear interpolation over time (smooth by construction), then a per-frame MLP over
+    # the features: Linear(D -> D), SiLU, Linear(D -> D).
+    interp_mlp = "interp_mlp"
+
+
+class HMRPartition(str, Enum):
+    """The body parts HMR encodes apart (Eqs. 6-11)."""
+
+    torso_arms_legs = "torso_arms_legs"  # the paper: torso < arms < legs
+    none = "none"  # one part, the whole body: HMR without the hierarchy (the partition's ablation)
+
+
 def upper_body_feature_mask(motion_dim: int = MOTION_DIM) -> Tensor:
     """(132,) bool, True on the 6D features of UPPER_BODY: the mask HAD's PMR step takes from AP."""
     mask = torch.zeros(motion_dim, dtype=torch.bool)
@@ -90,6 +106,14 @@ class HANConfig:
     # coarse + HMR(coarse)), not the motion from scratch: HMR "refines" (Sec. 3.2) and the
     # coarse x̂ is already supervised (Eq. 16), so HMR starts near a good answer.
     hmr_residual: bool = True
+    # The parts HMR refines apart: the paper's torso/arms/legs, or the whole body as one
+    # part (to measure what the hierarchy itself buys).
+    hmr_partition: HMRPartition = HMRPartition.torso_arms_legs
+    # TFP's way back to N frames (see TFPUpsample). time_mlp: the learned dense map over
+    # time this project started with; interp_mlp: a fixed linear upsampling then a
+    # per-frame MLP, the other reading of the paper's "MLP". Decided by measurement:
+    # RESULTS.md "Fidelity switches".
+    tfp_upsample: TFPUpsample = TFPUpsample.time_mlp
     # Sinusoid only, like AGRoL (see blocks.TimestepEmbedder); True adds MDM's MLP.
     time_mlp: bool = False
 
@@ -154,21 +178,27 @@ class IterativeFeatureEnhancement(nn.Module):
 class TemporalFeaturePyramid(nn.Module):
     """TFP, Eq. (5): f_T = (1/L) sum_i Up_i(Block_i(Down_{s_i}(f_I))), all (B, N, D).
 
-    Down: average pooling over time by s (ceil, so N/s rounds up). Up: an MLP over the
-    time axis, ceil(N/s) -> N -> N frames (Linear, SiLU, Linear), shared by all features.
-    Not given in the paper: the pooling and the MLP's shape (it says "downsampled" and
-    "MLP"); a learned map over time keeps the block's N/s-frame output smooth and costs
-    ~1/3 of a full block per scale.
+    Down: average pooling over time by s (ceil, so N/s rounds up). Up (``tfp_upsample``):
+    either an MLP over the time axis, ceil(N/s) -> N -> N frames (Linear, SiLU, Linear),
+    shared by all features (``time_mlp``), or linear interpolation to N frames followed by
+    a per-frame MLP over the features, D -> D -> D (``interp_mlp``). Not given in the
+    paper: the pooling and the MLP's shape (it says "downsampled" and "MLP").
     """
 
     def __init__(self, cfg: HANConfig):
         super().__init__()
         d, n = cfg.latent_dim, cfg.frames
+        self.frames = n
         self.scales = tuple(cfg.tfp_scales)
+        self.mode = TFPUpsample(cfg.tfp_upsample)
         lengths = [math.ceil(n / s) for s in self.scales]
         self.blocks = nn.ModuleList(BasicBlock(d, m, emb_dim=d) for m in lengths)
+        if self.mode is TFPUpsample.time_mlp:
+            layers = [(m, n, n) for m in lengths]  # over time
+        else:
+            layers = [(d, d, d) for _ in lengths]  # over features, after interpolation
         self.upsample = nn.ModuleList(
-            nn.Sequential(nn.Linear(m, n), nn.SiLU(), nn.Linear(n, n)) for m in lengths
+            nn.Sequential(nn.Linear(a, b), nn.SiLU(), nn.Linear(b, c)) for a, b, c in layers
         )
 
     def forward(self, f: Tensor, emb: Tensor) -> Tensor:
@@ -176,9 +206,16 @@ class TemporalFeaturePyramid(nn.Module):
         for s, block, up in zip(self.scales, self.blocks, self.upsample):
             low = F.avg_pool1d(f.transpose(1, 2), s, s, ceil_mode=True)  # (B, D, ceil(N/s))
             low = block(low.transpose(1, 2), emb)  # (B, ceil(N/s), D)
-            high = _time_mlp(up, low)  # (B, N, D)
+            high = self._up(up, low)  # (B, N, D)
             total = high if total is None else total + high
         return total / len(self.scales)  # Eq. (5)
+
+    def _up(self, mlp: nn.Sequential, low: Tensor) -> Tensor:
+        """(B, ceil(N/s), D) -> (B, N, D), by ``self.mode``."""
+        if self.mode is TFPUpsample.time_mlp:
+            return _time_mlp(mlp, low)
+        high = F.interpolate(low.transpose(1, 2), size=self.frames, mode="linear", align_corners=False)  # (B, D, N)
+        return mlp(high.transpose(1, 2))  # (B, N, D)
 
 
 def _time_mlp(mlp: nn.Sequential, x: Tensor) -> Tensor:
@@ -231,32 +268,39 @@ class PartEncoder(nn.Module):
 
 class HierarchicalMotionRefinement(nn.Module):
     """HMR, Eqs. (6)-(11): encode torso, arms, legs of x̂ apart; decode each part from its
-    own features and those of the parts nearer the root (torso < arms < legs)."""
+    own features and those of the parts nearer the root (torso < arms < legs).
+
+    ``hmr_partition=none`` refines the whole body as one part (one encoder, one decoder):
+    the partition's ablation. ``hmr_residual``: final = coarse + HMR(coarse), else the
+    equations as written, final = HMR(coarse).
+    """
 
     def __init__(self, cfg: HANConfig):
         super().__init__()
         h = cfg.hmr_dim
         self.residual = cfg.hmr_residual
-        parts = (TORSO, ARMS, LEGS)
-        for name, joints in zip(("torso_joints", "arms_joints", "legs_joints"), parts):
-            self.register_buffer(name, torch.tensor(joints), persistent=False)
-        self.register_buffer("inverse", _inverse_joint_order(list(parts)), persistent=False)
-        kt, ka, kl = (len(joint_feature_index(p)) for p in parts)
-        self.torso_encoder = PartEncoder(kt, cfg)  # Eq. (6)
-        self.arms_encoder = PartEncoder(ka, cfg)  # Eq. (7)
-        self.legs_encoder = PartEncoder(kl, cfg)  # Eq. (8)
-        self.torso_fc = nn.Linear(h, kt)  # Eq. (9)
-        self.arms_fc = nn.Linear(2 * h, ka)  # Eq. (10)
-        self.legs_fc = nn.Linear(3 * h, kl)  # Eq. (11)
+        if HMRPartition(cfg.hmr_partition) is HMRPartition.torso_arms_legs:
+            named = {"torso": TORSO, "arms": ARMS, "legs": LEGS}  # root first: Eqs. (6)-(8)
+        else:
+            named = {"body": tuple(range(len(TORSO) + len(ARMS) + len(LEGS)))}
+        self.parts = tuple(named)
+        for name, joints in named.items():
+            self.register_buffer(f"{name}_joints", torch.tensor(joints), persistent=False)
+        self.register_buffer("inverse", _inverse_joint_order(list(named.values())), persistent=False)
+        sizes = {name: len(joint_feature_index(joints)) for name, joints in named.items()}
+        for name, k in sizes.items():  # encoders first, then decoders: the init order of the seed
+            setattr(self, f"{name}_encoder", PartEncoder(k, cfg))  # Eqs. (6)-(8)
+        for i, (name, k) in enumerate(sizes.items()):
+            setattr(self, f"{name}_fc", nn.Linear((i + 1) * h, k))  # Eqs. (9)-(11)
 
     def forward(self, coarse: Tensor, emb: Tensor) -> Tensor:
-        f_torso = self.torso_encoder(_select_joints(coarse, self.torso_joints), emb)  # (B, N, h)
-        f_arms = self.arms_encoder(_select_joints(coarse, self.arms_joints), emb)  # (B, N, h)
-        f_legs = self.legs_encoder(_select_joints(coarse, self.legs_joints), emb)  # (B, N, h)
-        x_torso = self.torso_fc(f_torso)  # Eq. (9): (B, N, Kt)
-        x_arms = self.arms_fc(torch.cat([f_torso, f_arms], dim=-1))  # Eq. (10): (B, N, Ka)
-        x_legs = self.legs_fc(torch.cat([f_torso, f_arms, f_legs], dim=-1))  # Eq. (11): (B, N, Kl)
-        refined = _select_joints(torch.cat([x_torso, x_arms, x_legs], dim=-1), self.inverse)  # (B, N, K)
+        features, outputs = [], []
+        for name in self.parts:
+            part = _select_joints(coarse, getattr(self, f"{name}_joints"))  # (B, N, K_part)
+            features.append(getattr(self, f"{name}_encoder")(part, emb))  # Eqs. (6)-(8): (B, N, h)
+            # Eqs. (9)-(11): a part is decoded from its features and those of the parts nearer the root.
+            outputs.append(getattr(self, f"{name}_fc")(torch.cat(features, dim=-1)))  # (B, N, K_part)
+        refined = _select_joints(torch.cat(outputs, dim=-1), self.inverse)  # (B, N, K) in joint order
         return coarse + refined if self.residual else refined
 
 

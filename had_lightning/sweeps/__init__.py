@@ -2,6 +2,7 @@
 
 ``spec`` parses a sweep file, ``objective`` runs one trial, ``launch`` holds storages
 and workers, ``pruning`` is the Lightning pruning callback, ``paper`` the paper's
-numbers, ``tables``/``claims``/``plots`` what the notebooks and RESULTS.md show.
+numbers, ``tables``/``claims``/``plots`` what the notebooks and RESULTS.md show, ``report``
+what ``sweep`` prints and draws, ``notebooks`` re-runs the notebooks on ``results/``.
 Nothing is imported here, so ``tables`` stays free of Lightning.
 """

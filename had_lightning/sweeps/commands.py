@@ -15,21 +15,29 @@ def _sweep(args: argparse.Namespace) -> int:
     except SpecError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    from .launch import DEFAULT_HEARTBEAT, launch, open_storage, open_study, quiet_optuna, work
+    from .launch import (DEFAULT_HEARTBEAT, SWEEP_RUNS, has_heartbeat, launch, open_storage, open_study, quiet_optuna,
+                         work)
+    from .report import write_figures
+    from .spec import SamplerKind
 
     quiet_optuna()
     heartbeat = args.heartbeat or DEFAULT_HEARTBEAT
     try:
         if args.worker:  # one of --workers K's processes: launch() made the study and passes every option
-            study = open_study(spec, open_storage(args.storage, heartbeat), args.study_name, create=False)
-            work(spec, study, Path(args.root), args.overrides, args.n_trials)
+            storage = open_storage(args.storage, heartbeat)
+            study = open_study(spec, storage, args.study_name, create=False)
+            work(spec, study, Path(args.root), args.overrides, args.n_trials, heartbeat=has_heartbeat(storage))
             return 0
         study, state = launch(spec, args.storage, args.workers, args.n_trials, args.overrides, args.study_name,
                               heartbeat, args.root, fail_running_first=args.fail_running)
-    except (FileNotFoundError, ValueError) as err:  # ConfigError and SpecError are ValueErrors
+    except (FileNotFoundError, ValueError) as err:  # ConfigError, SpecError and StorageError are ValueErrors
         print(f"error: {err}", file=sys.stderr)
         return 2
     print(summary(study))
+    if spec.sampler is SamplerKind.tpe:  # a search: Optuna's own figures of it
+        figures = write_figures(study, Path(args.root or SWEEP_RUNS / study.study_name) / "plots")
+        if figures:
+            print("figures: " + ", ".join(str(p) for p in figures))
     failed = [t.number for t in study.trials if t.state.name == "FAIL"
               and t.number not in {n for u in study.trials for n in u.system_attrs.get("retry_history", [])}]
     if state.left:
@@ -87,7 +95,7 @@ def _overrides_anywhere(parser: argparse.ArgumentParser) -> None:
 def register(commands) -> None:
     sweep = commands.add_parser("sweep", help="run an Optuna sweep (sweeps/NAME.yaml) over fit/test")
     sweep.add_argument("file", help="sweep file, or the NAME of sweeps/NAME.yaml")
-    sweep.add_argument("--storage", help="sqlite:///F.db, journal:F.log or postgresql://... "
+    sweep.add_argument("--storage", help="sqlite:///F.db, journal:F.log or postgresql+psycopg2://USER@HOST:PORT/DB "
                                          "(default: sqlite:///runs/sweeps/NAME.db)")
     sweep.add_argument("--n-trials", type=int, help="trials the study needs in all (default: the grid, or n_trials)")
     sweep.add_argument("--workers", type=int, default=1, help="processes on this machine working on the study")

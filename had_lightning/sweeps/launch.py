@@ -4,18 +4,25 @@ Storage URLs:
 
 - none: ``sqlite:///runs/sweeps/STUDY.db`` (one file per study, beside its run folders
   ``runs/sweeps/STUDY/``; STUDY is the sweep's name unless ``--study-name`` says otherwise);
-- ``sqlite:///PATH`` or a ``PATH.db``; ``postgresql://user@host:port/db`` for workers on
-  several machines (any SQLAlchemy URL works): RDB storages, with Optuna's heartbeat;
+- ``sqlite:///PATH`` or a ``PATH.db``; ``postgresql+psycopg2://user@host:port/db`` for
+  workers on several machines (any SQLAlchemy URL whose driver is installed works; a bare
+  ``postgresql://`` means psycopg 3 to SQLAlchemy 2.1, which is not a dependency): RDB
+  storages, with Optuna's heartbeat;
 - ``journal:PATH`` (or a ``PATH.log``): Optuna's journal file, for file systems where
   SQLite's locking is not to be trusted (NFS). Optuna 5.1 keeps no heartbeat there, so a
   killed worker's trial stays RUNNING: re-run ``sweep`` with ``--fail-running`` once no
   worker is alive to fail and retry it.
 
+A storage that cannot be opened (no server at the address, an unknown scheme, a driver
+that is not installed, a folder that cannot be written) is a :class:`StorageError`: one
+line naming the URL (password hidden) and the fault.
+
 Workers: every worker runs :func:`work` on the same study: fail any trial whose heartbeat
 went stale (its worker died; RetryHeartbeatStaleTrialCallback queues it again with the
 same params), then run one trial, until every trial the study needs has finished. A
 worker with nothing left to start but trials still running elsewhere waits, so that if
-one of those workers dies, someone is there to retry its trial.
+one of those workers dies, someone is there to retry its trial. Only Optuna's public API
+is used (``fail_stale_trials``, ``study.tell``, the retry callback).
 """
 
 from __future__ import annotations
@@ -33,6 +40,7 @@ from optuna.storages import RDBStorage, RetryHeartbeatStaleTrialCallback
 from optuna.trial import TrialState
 
 from .objective import Objective, checkpoint_stamp, resolve
+from .report import progress_line
 from .spec import REPO_ROOT, Direction, PrunerKind, SamplerKind, SweepKind, SweepSpec
 
 SWEEP_RUNS = REPO_ROOT / "runs" / "sweeps"
@@ -46,22 +54,70 @@ def default_storage(study_name: str) -> str:
     return f"sqlite:///{SWEEP_RUNS / (study_name + '.db')}"
 
 
+class StorageError(ValueError):
+    """A storage URL that cannot be opened; ``str()`` is one line."""
+
+
+#: What ``--storage`` takes, for the error lines.
+STORAGE_FORMS = "sqlite:///F.db, F.db, journal:F.log or postgresql+psycopg2://USER@HOST:PORT/DB"
+
+
 def open_storage(url: str, heartbeat: int = DEFAULT_HEARTBEAT) -> optuna.storages.BaseStorage:
-    """A storage URL (see the module docstring) -> an Optuna storage."""
+    """A storage URL (see the module docstring) -> an Optuna storage, or StorageError."""
     if url.startswith("journal:") or url.endswith((".log", ".journal")):
         from optuna.storages.journal import JournalFileBackend, JournalStorage
 
         path = Path(url.removeprefix("journal:"))
-        path.parent.mkdir(parents=True, exist_ok=True)
-        return JournalStorage(JournalFileBackend(str(path)))
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            return JournalStorage(JournalFileBackend(str(path)))
+        except OSError as err:
+            raise StorageError(f"storage {url}: cannot write {path}: {err.strerror or err}") from None
     if "://" not in url:
         url = f"sqlite:///{Path(url).resolve()}"
     engine_kwargs = {}
     if url.startswith("sqlite:///"):
-        Path(url.removeprefix("sqlite:///")).parent.mkdir(parents=True, exist_ok=True)
+        path = Path(url.removeprefix("sqlite:///"))
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise StorageError(f"storage {url}: cannot make the folder {path.parent}: {err.strerror or err}") from None
+        if not os.access(path.parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+            raise StorageError(f"storage {url}: {path if path.exists() else path.parent} is not writable")
         engine_kwargs = {"connect_args": {"timeout": 60}}  # several workers write one file
-    return RDBStorage(url, engine_kwargs=engine_kwargs, heartbeat_interval=heartbeat, grace_period=2 * heartbeat,
-                      heartbeat_stale_trial_callback=RetryHeartbeatStaleTrialCallback(max_retry=MAX_RETRY))
+    try:
+        return RDBStorage(url, engine_kwargs=engine_kwargs, heartbeat_interval=heartbeat, grace_period=2 * heartbeat,
+                          heartbeat_stale_trial_callback=RetryHeartbeatStaleTrialCallback(max_retry=MAX_RETRY))
+    except Exception as err:  # SQLAlchemy's and the drivers' errors: many kinds, all multi-line
+        raise StorageError(_storage_fault(url, err)) from None
+
+
+def _storage_fault(url: str, err: Exception) -> str:
+    """One line for an RDB storage that did not open: which URL (password hidden), what went wrong."""
+    import sqlalchemy.exc
+    from sqlalchemy.engine import make_url
+
+    try:
+        parsed = make_url(url)
+        shown = parsed.render_as_string(hide_password=True)
+    except sqlalchemy.exc.ArgumentError:
+        return f"storage {url!r} is not a storage URL (one of {STORAGE_FORMS})"
+    if isinstance(err, sqlalchemy.exc.NoSuchModuleError):
+        return f"storage {shown}: unknown scheme {parsed.drivername!r} (one of {STORAGE_FORMS})"
+    if isinstance(err, ImportError):  # Optuna re-raises the driver's ModuleNotFoundError as one
+        missing = getattr(err.__cause__, "name", None) or getattr(err, "name", None) or "its DB-API module"
+        hint = " (or write postgresql+psycopg2://, whose driver the [test] extra installs)" \
+            if parsed.get_backend_name() == "postgresql" else ""
+        return f"storage {shown}: its driver {missing!r} is not installed: pip install it{hint}"
+    # OperationalError and the like: the driver's own message, first line (e.g. "connection refused")
+    cause = getattr(err, "orig", None) or err
+    first = next((line.strip() for line in str(cause).splitlines() if line.strip()), type(cause).__name__)
+    return f"storage {shown}: cannot open it: {first}"
+
+
+def has_heartbeat(storage: optuna.storages.BaseStorage) -> bool:
+    """An RDB storage opened with a heartbeat (journal files keep none)."""
+    return isinstance(storage, RDBStorage) and storage.get_heartbeat_interval() is not None
 
 
 def make_sampler(spec: SweepSpec) -> optuna.samplers.BaseSampler:
@@ -131,17 +187,12 @@ def progress(study: optuna.Study, spec: SweepSpec, n_trials: int | None = None) 
     return Progress(needed, len(finished), len(running), waiting)
 
 
-def _has_heartbeat(study: optuna.Study) -> bool:
-    from optuna.storages._heartbeat import is_heartbeat_enabled
-
-    return is_heartbeat_enabled(study._storage)
-
-
 def work(spec: SweepSpec, study: optuna.Study, root: Path, extra: list[str] = (), n_trials: int | None = None,
-         poll: float = 1.0) -> Progress:
-    """The worker loop: run the study's trials until it needs none (see the module docstring)."""
+         poll: float = 1.0, heartbeat: bool = True) -> Progress:
+    """The worker loop: run the study's trials until it needs none (see the module docstring).
+    ``heartbeat``: the storage keeps one (:func:`has_heartbeat`), so a dead worker's trial
+    can be told from a live one's. After each trial it prints the study's progress line."""
     objective = Objective(spec, root, extra)
-    heartbeat = _has_heartbeat(study)
     while True:
         if heartbeat:
             optuna.storages.fail_stale_trials(study)
@@ -151,21 +202,28 @@ def work(spec: SweepSpec, study: optuna.Study, root: Path, extra: list[str] = ()
         if state.startable > 0:
             # catch: a trial that raises is marked FAIL and the sweep goes on; the launcher reports it.
             study.optimize(objective, n_trials=1, catch=(Exception,), gc_after_trial=True)
+            print(progress_line(study, spec, progress(study, spec, n_trials)), flush=True)
         elif heartbeat:
             time.sleep(poll)  # the last trials run elsewhere: wait in case their worker dies
         else:
             return state  # journal: nobody can tell a dead worker's RUNNING trial from a live one
 
 
-def fail_running(study: optuna.Study) -> list[int]:
+def fail_running(study: optuna.Study, storage: optuna.storages.BaseStorage) -> list[int]:
     """Fail every RUNNING trial and queue its retry (``--fail-running``: for a journal storage
     after its workers died; never while a worker is alive)."""
     retry = RetryHeartbeatStaleTrialCallback(max_retry=MAX_RETRY)
+    # Told through a study without the grid sampler: GridSampler.after_trial calls study.stop()
+    # once every grid point has been tried, which is an error outside optimize().
+    study = optuna.load_study(study_name=study.study_name, storage=storage, sampler=optuna.samplers.RandomSampler())
     failed = []
     for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
-        if study._storage.set_trial_state_values(t._trial_id, state=TrialState.FAIL):
-            failed.append(t.number)
-            retry(study, study._storage.get_trial(t._trial_id))
+        try:
+            frozen = study.tell(t.number, state=TrialState.FAIL)
+        except ValueError:  # finished meanwhile: its worker was alive after all
+            continue
+        failed.append(t.number)
+        retry(study, frozen)
     return failed
 
 
@@ -178,11 +236,12 @@ def launch(spec: SweepSpec, storage_url: str | None = None, workers: int = 1, n_
     study = open_study(spec, storage, study_name, extra)
     root = Path(root) if root else SWEEP_RUNS / (study_name or spec.name)
     if fail_running_first:
-        failed = fail_running(study)
+        failed = fail_running(study, storage)
         if failed:
             print(f"failed and queued again: trials {failed}")
+    heartbeat_on = has_heartbeat(storage)
     if workers <= 1:
-        return study, work(spec, study, root, extra, n_trials)
+        return study, work(spec, study, root, extra, n_trials, heartbeat=heartbeat_on)
     # K workers share this machine's cores: without a limit each would start one thread per
     # core and they would spin against each other (torch/OpenMP), many times slower.
     threads = str(max(1, (os.cpu_count() or 1) // workers))
@@ -194,9 +253,9 @@ def launch(spec: SweepSpec, storage_url: str | None = None, workers: int = 1, n_
     for proc in procs:
         proc.wait()
     state = progress(study, spec, n_trials)
-    if state.left and _has_heartbeat(study):
+    if state.left and heartbeat_on:
         # Every worker is gone (killed?) with trials unfinished: finish them here.
-        state = work(spec, study, root, extra, n_trials)
+        state = work(spec, study, root, extra, n_trials, heartbeat=heartbeat_on)
     return study, state
 
 

@@ -4,17 +4,19 @@ A trial runs one config per seed. Each run gets a folder under the sweep's root
 (``runs/sweeps/NAME/<row>-seed<S>-<hash>``) holding what ``fit``/``test`` write and a
 ``trial.json`` record (row, seed, overrides, the commands that redo it by hand, the
 metrics per split). The same record goes into the trial's ``records`` user attribute, so
-the tables can be built from the study or from the folders alike.
+the tables can be built from the study or from the folders alike, and each metric is also
+a user attribute of its own (``val/mpjpe``, ``test/jitter``, ...: optuna-dashboard's columns).
 
 - ``train``: ``fit(load_config([], overrides + [run_dir=…]))``, then ``test`` of its
   best checkpoint on ``test_split``. The objective is the val metric at the best
   checkpoint (``val_history.jsonl``), never the test one. A killed trial's retry has
-  the same folder, so its ``fit`` resumes from ``last.ckpt``.
+  the same params, so the same folder (:func:`spec.run_slug`), and its ``fit`` resumes
+  from that folder's ``last.ckpt`` as a re-run ``fit`` does.
 - ``evaluate``: ``test(checkpoint, split, overrides=[sampler.*…])`` on each of
   ``splits``, no training. The method scored is the sampler plan (``had``,
   ``pmr_only``, ``amr_only``: Table 3's rows); the objective is the first split's.
 - ``synthetic``: no model, a value made from the overrides after ``seconds`` of sleep
-  (tests of storages and workers).
+  (tests of storages and workers); it reports three made-up "validations" to the trial.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from typing import Any
 
 import optuna
 
+from .report import metric_attrs
 from .spec import SEED_PARAM, Distribution, SamplerKind, SweepKind, SweepSpec, run_slug
 
 #: The sampler plans an evaluate trial can score, by ``sampler.phases`` value (PhasePlan).
@@ -108,6 +111,8 @@ class Objective:
             record = self.run(trial if i == 0 else None, row, seed, params, run_overrides, folder)
             records.append(record)
             trial.set_user_attr("records", [r.to_dict() for r in records])
+            for key, value in metric_attrs([r.to_dict() for r in records]).items():
+                trial.set_user_attr(key, value)
             print(f"[{trial.study.study_name} #{trial.number}] {row} seed {seed}: {spec.metric} = {record.value:.4g}"
                   f"  (redo: {' && '.join(record.commands)})", flush=True)
         return math.fsum(r.value for r in records) / len(records)
@@ -128,7 +133,7 @@ class Objective:
         elif kind is SweepKind.evaluate:
             method, value, metrics, sampler, commands = self._evaluate(overrides, folder)
         else:
-            method, value, metrics, sampler, commands = self._synthetic(overrides, folder)
+            method, value, metrics, sampler, commands = self._synthetic(trial, overrides, folder)
         record = RunRecord(sweep=self.spec.name, table=self.spec.table, row=row, seed=seed, params=params,
                            overrides=overrides, folder=str(folder), commands=commands, method=method, value=value,
                            metrics=metrics, sampler=sampler, seconds=round(time.time() - start, 2),
@@ -192,7 +197,7 @@ class Objective:
         return method, value, metrics, to_container(cfg)["sampler"], commands
 
     # ---- synthetic: no model ---------------------------------------------------------
-    def _synthetic(self, overrides: list[str], folder: Path):
+    def _synthetic(self, trial, overrides: list[str], folder: Path):
         from .paper import METRICS
 
         deadline = time.time() + self.spec.seconds
@@ -206,6 +211,9 @@ class Objective:
         sampler = {k: v for k, v in (o.removeprefix("sampler.").split("=", 1) for o in overrides
                                      if o.startswith("sampler."))}
         metrics = {split: {method: values, "GT": {"jitter": values["jitter"]}} for split in self.spec.splits}
+        if trial is not None:  # falling "validations", as a training trial reports them
+            for step in range(3):
+                trial.report(values[self.spec.metric] * (1 + 0.5 / (step + 1)), step=step)
         return method, values[self.spec.metric], metrics, sampler, [f"(synthetic) {' '.join(overrides)}"]
 
 

@@ -39,16 +39,24 @@ def jitter_vs_mpjpe(table: PaperTable):
 
 
 def metrics_vs_steps(table: PaperTable, share: str = "25%"):
-    """Table 4: each metric against R (log axis) at one PMR share, ours with ± seeds, the paper's dashed."""
-    rows = sorted({int(r.marks["R"]): r for r in table.rows if r.marks.get("PMR") == share}.items())
+    """Table 4: each metric against R (log axis) at one PMR share, ours with ± seeds, the paper's
+    dashed. Rows measured on a subset of takes (``0.25/1000/4-take subset``) are a series of
+    their own: their numbers are not comparable with the whole splits'."""
+    at_share = [r for r in table.rows if r.marks.get("PMR") == share]
+    subset_of = lambda r: "/".join(r.key.split("/")[2:])  # noqa: E731  ("" for the whole splits)
+    series = {}
+    for r in at_share:
+        series.setdefault(subset_of(r), {})[int(r.marks["R"])] = r
+    whole = sorted(series.get("", {}).items())
     fig, axes = _axes(len(table.metrics), width=3.4)
     for ax, metric in zip(axes, table.metrics):
-        steps = [s for s, _ in rows]
-        ours = [(s, r.ours.get(metric)) for s, r in rows if r.ours.get(metric) is not None]
-        if ours:
-            ax.errorbar([s for s, _ in ours], [v.mean for _, v in ours], yerr=[v.std or 0 for _, v in ours],
-                        marker="o", capsize=2, label="ours")
-        paper = [(s, r.paper.get(metric)) for s, r in rows if r.paper.get(metric) is not None]
+        steps = sorted({s for rows in series.values() for s in rows})
+        for subset, rows in sorted(series.items()):
+            ours = [(s, r.ours.get(metric)) for s, r in sorted(rows.items()) if r.ours.get(metric) is not None]
+            if ours:
+                ax.errorbar([s for s, _ in ours], [v.mean for _, v in ours], yerr=[v.std or 0 for _, v in ours],
+                            marker="o" if not subset else "^", capsize=2, label="ours" + (f" ({subset})" if subset else ""))
+        paper = [(s, r.paper.get(metric)) for s, r in whole if r.paper.get(metric) is not None]
         if paper:
             ax.plot([s for s, _ in paper], [v for _, v in paper], "s--", label="paper")
         ax.set(xscale="log", xlabel="sampling steps R", ylabel=_label(table, metric), xticks=steps)

@@ -245,19 +245,25 @@ def parse_spec(data: dict, source: str = "") -> SweepSpec:
     for key in ("table", "checkpoint", "cache_dir", "test_split", "description"):
         if data.get(key) is not None:
             setattr(spec, key, str(data[key]))
-    spec.overrides = [str(o) for o in data.get("overrides") or []]
-    spec.seeds = [int(s) for s in data.get("seeds") or [0]]
-    spec.splits = [str(s) for s in data.get("splits") or spec.splits]
-    spec.takes = [str(t) for t in data.get("takes") or []]
-    spec.seconds = float(data.get("seconds", 0.0))
-    spec.n_trials = int(data["n_trials"]) if data.get("n_trials") is not None else None
+    spec.overrides = _listed(data, "overrides", str, where, [])
+    spec.seeds = _listed(data, "seeds", int, where, [0])
+    spec.splits = _listed(data, "splits", str, where, spec.splits)
+    spec.takes = _listed(data, "takes", str, where, [])
+    spec.seconds = _number(data.get("seconds", 0.0), float, f"{where}: seconds")
+    spec.n_trials = _number(data["n_trials"], int, f"{where}: n_trials") if data.get("n_trials") is not None else None
     pruner = data.get("pruner") or {}
     if isinstance(pruner, str):
         pruner = {"kind": pruner}
+    if not isinstance(pruner, dict):
+        raise SpecError(f"{where}: pruner: want a kind (none, median) or {{kind, n_startup_trials, n_warmup_steps}}")
     spec.pruner = PrunerSpec(kind=_enum(PrunerKind, pruner.get("kind", "none"), f"{where}: pruner.kind"),
-                             n_startup_trials=int(pruner.get("n_startup_trials", 3)),
-                             n_warmup_steps=int(pruner.get("n_warmup_steps", 1)))
-    spec.space = _parse_space(data.get("space") or {}, spec.sampler, where)
+                             n_startup_trials=_number(pruner.get("n_startup_trials", 3), int,
+                                                      f"{where}: pruner.n_startup_trials"),
+                             n_warmup_steps=_number(pruner.get("n_warmup_steps", 1), int, f"{where}: pruner.n_warmup_steps"))
+    space = data.get("space") or {}
+    if not isinstance(space, dict):
+        raise SpecError(f"{where}: space: want a mapping of axes, not a {type(space).__name__}")
+    spec.space = _parse_space(space, spec.sampler, where)
     for item in spec.overrides + [o for axis in spec.space.values() if isinstance(axis, dict)
                                   for opts in axis.values() if isinstance(opts, list) for o in opts]:
         if "=" not in item:
@@ -269,6 +275,33 @@ def parse_spec(data: dict, source: str = "") -> SweepSpec:
     if SEED_PARAM in spec.space:
         raise SpecError(f"{where}: {SEED_PARAM!r} is not an axis; list the seeds under 'seeds'")
     return spec
+
+
+def _number(value, kind: type, where: str):
+    """``int``/``float`` of a scalar, or SpecError naming the key (``True``, ``[1]``, ``abc`` refused)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise SpecError(f"{where}: {value!r} is not a number")
+    try:
+        number = kind(value)
+    except ValueError:
+        raise SpecError(f"{where}: {value!r} is not {'an integer' if kind is int else 'a number'}") from None
+    if kind is int and isinstance(value, float) and value != number:
+        raise SpecError(f"{where}: {value!r} is not an integer")
+    return number
+
+
+def _listed(data: dict, key: str, kind: type, where: str, default: list) -> list:
+    """A list-valued key (``seeds: [0, 1]``) converted item by item, or SpecError naming it."""
+    value = data.get(key)
+    if value is None or value == []:
+        return list(default)
+    if not isinstance(value, list):
+        raise SpecError(f"{where}: {key}: want a list ([a, b]), not {value!r}")
+    if kind is int:
+        return [_number(v, int, f"{where}: {key}") for v in value]
+    if any(isinstance(v, (dict, list)) for v in value):
+        raise SpecError(f"{where}: {key}: want plain values, not {value!r}")
+    return [str(v) for v in value]
 
 
 def _parse_space(space: dict, sampler: SamplerKind, where: str) -> dict[str, Any]:
@@ -307,7 +340,19 @@ def load_spec(path: str | Path) -> SweepSpec:
     if not path.exists():
         known = ", ".join(sorted(p.stem for p in SWEEP_DIR.glob("*.yaml")))
         raise SpecError(f"no sweep file {path} (known: {known})")
-    data = yaml.safe_load(path.read_text()) or {}
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except (OSError, UnicodeDecodeError) as err:
+        raise SpecError(f"{path}: cannot read it as text: {getattr(err, 'strerror', None) or err}") from None
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        raise SpecError(f"{path}: not valid YAML{where}: {getattr(err, 'problem', None) or err}") from None
     if not isinstance(data, dict):
-        raise SpecError(f"{path}: a sweep file is a mapping")
-    return parse_spec(data, source=str(path.resolve()))
+        raise SpecError(f"{path}: a sweep file is a mapping (key: value lines), not a {type(data).__name__}")
+    try:
+        return parse_spec(data, source=str(path.resolve()))
+    except SpecError:
+        raise
+    except (TypeError, ValueError, AttributeError) as err:  # a value of the wrong kind (seeds: abc, space: [1])
+        raise SpecError(f"{path}: a value of the wrong type: {err}") from None

@@ -3,7 +3,9 @@
 Sources: a study (any storage URL ``sweep`` takes) or a folder of trial folders (each
 with the ``trial.json`` a trial writes), for Tables 2-5; run folders with ``metrics.json``
 (``python -m had_lightning test``) for Table 1. Ours is the mean ± std (sample std, n-1)
-over the seeds a row has; ``n`` says how many.
+over the seeds a row has; ``n`` says how many. A table written before (``table --out``:
+``NAME.csv``, ``NAME_<split>.csv`` and their ``.md``) is read back from its folder or its
+CSV (:func:`read_written`): that is how the notebooks show the committed ``results/``.
 
 Imports neither torch nor Lightning, so notebooks and ``table`` start fast.
 """
@@ -274,13 +276,79 @@ def table5(records: list[dict], split: str = "test") -> PaperTable:
 
 
 BUILDERS = {"table2": table2, "table3": table3, "table4": table4, "table5": table5}
+#: Where the committed tables are (``table NAME --out results/NAME``).
+RESULTS_DIR = REPO_ROOT / "results"
+
+
+# ---- written tables -----------------------------------------------------------------------
+def written_csv(name: str, source: str | Path, split: str = "test") -> Path | None:
+    """The CSV of table ``name`` at ``split`` if ``source`` is one (or a folder of written
+    tables, with no trial or run records in it), else None."""
+    path = Path(source)
+    if path.suffix == ".csv":
+        stem = path.stem.removesuffix(f"_{split}") if split != "test" else path.stem
+        return path if split == "test" or path.stem.endswith(f"_{split}") else path.with_name(f"{stem}_{split}.csv")
+    if not path.is_dir() or not (path / f"{name}.csv").exists():
+        return None
+    if next(path.rglob("trial.json"), None) is not None or (path / "metrics.json").exists():
+        return None  # records to build from
+    return path / (f"{name}.csv" if split == "test" else f"{name}_{split}.csv")
+
+
+def read_written(csv_path: str | Path) -> PaperTable:
+    """A table from the long-form CSV :meth:`PaperTable.to_csv` wrote (title and notes from
+    the ``.md`` beside it, when there is one)."""
+    csv_path = Path(csv_path)
+    if not csv_path.exists():
+        raise FileNotFoundError(f"no written table at {csv_path}")
+    reader = csv.reader(io.StringIO(csv_path.read_text()))
+    header = next(reader)
+    marks_cols = tuple(header[3:header.index("metric")])
+    rows: list[Row] = []
+    metrics: list[str] = []
+    name = ""
+    for line in reader:
+        item = dict(zip(header, line))
+        name, metric = item["table"], item["metric"]
+        if not rows or rows[-1].key != item["row"] or metric in rows[-1].ours:  # a row may come twice (Table 4)
+            rows.append(Row(item["row"], item["label"], {c: item[c] for c in marks_cols}))
+        row = rows[-1]
+        if metric not in metrics:
+            metrics.append(metric)
+        n = int(item["n"] or 0)
+        row.ours[metric] = Stat(float(item["ours_mean"]), float(item["ours_std"]) if item["ours_std"] else None, n) \
+            if item["ours_mean"] else None
+        paper_value = item["paper"]
+        row.paper[metric] = (int(paper_value) if paper_value.lstrip("-").isdigit() else float(paper_value)) \
+            if paper_value else None
+    title, notes = name, []
+    md = csv_path.with_suffix(".md")
+    if md.exists():
+        lines = md.read_text().splitlines()
+        title = lines[0].strip("*") if lines and lines[0].startswith("**") else title
+        notes = [line[2:] for line in lines if line.startswith("- ")]
+    return PaperTable(name, title, tuple(metrics), marks_cols, rows, notes)
+
+
+def default_source(name: str) -> str | None:
+    """What a notebook shows when told nothing: this checkout's own runs when it has any
+    (``runs/``, as ``build`` reads them), else the committed tables in ``results/``."""
+    if name == "table1":
+        return None if any((REPO_ROOT / "runs").glob("*/metrics.json")) else str(RESULTS_DIR)
+    folders = [REPO_ROOT / "runs" / "sweeps" / sweep for sweep in TABLE_SWEEPS[name]]
+    own = [f for f in folders if f.is_dir() and next(f.rglob("trial.json"), None) is not None]
+    return str(own[0]) if len(own) == 1 else (None if own else str(RESULTS_DIR))
 
 
 def build(name: str, source: str | Path | Iterable[str | Path] | None = None, split: str = "test",
           study_name: str | None = None) -> PaperTable:
     """``table1`` from run folders (default: ``runs/*/`` with a metrics.json, else
     ``pretrained/*/``); ``table2``..``table5`` from a study or a folder of trials (default:
-    ``runs/sweeps/<sweep>/``)."""
+    ``runs/sweeps/<sweep>/``); any of them from a written table (:func:`written_csv`)."""
+    if isinstance(source, (str, Path)) and not str(source).startswith(("sqlite:", "postgresql", "journal:")):
+        written = written_csv(name, source, split)
+        if written is not None:
+            return read_written(written)
     if name == "table1":
         if source is None:  # this checkout's own runs, else the shipped ones (never both: same weights twice)
             source = [p.parent for p in sorted((REPO_ROOT / "runs").glob("*/metrics.json"))] or \

@@ -2,9 +2,32 @@
 
 from __future__ import annotations
 
+from enum import Enum
+
 import torch
 
 from ..geometry import NUM_JOINTS, ROT6D_DIM
+
+
+class DiffusionLoss(str, Enum):
+    """The x0 loss of the diffusion networks (Eq. 3, and so Eq. 16's two terms)."""
+
+    per_joint_l2 = "per_joint_l2"  # AGRoL's: the (non-squared) L2 norm of each joint's 6D error
+    squared_l2 = "squared_l2"  # Eq. (3) as written: the squared L2 norm
+
+
+def diffusion_loss(kind: DiffusionLoss | str, pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """(B, N, 132) x 2 -> scalar, by ``kind`` (see DiffusionLoss)."""
+    if DiffusionLoss(kind) is DiffusionLoss.per_joint_l2:
+        return per_joint_l2(pred, target)
+    return squared_l2(pred, target)
+
+
+def squared_l2(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """(B, N, 132) x 2 -> scalar: mean over joints and frames of the squared L2 norm of each
+    joint's 6D error, i.e. Eq. (3)'s ||x0 - x̂0||² per frame divided by the 22 joints."""
+    diff = (pred - target).unflatten(-1, (NUM_JOINTS, ROT6D_DIM))  # (B, N, 22, 6)
+    return diff.square().sum(-1).mean()
 
 
 def per_joint_l2(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:

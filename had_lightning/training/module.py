@@ -8,10 +8,10 @@ composite sampler).
 Why one run trains the HAN pair: HAD does not retrain anything (Sec. 3.4): it samples
 two independently trained HANs. Training both in one LightningModule, on the same
 batches, with one Adam over the union of their (disjoint) parameters is two independent
-trainings (Adam is per-parameter and the summed loss has block-diagonal gradients) but
-for one coupling: ``train.optim.grad_clip`` clips the gradient norm of both networks
-together, so a step where the pair's norm exceeds it is scaled down for both. It costs
-one data pipeline and gives the validation callback both networks at every epoch.
+trainings: Adam is per-parameter, the summed loss has block-diagonal gradients, and
+``train.optim.grad_clip`` clips each network's gradient norm on its own
+(``clip_per_network``; False restores the old joint clip, which coupled the two). It
+costs one data pipeline and gives the validation callback both networks at every epoch.
 ``method=han_sp`` etc. train one network.
 """
 
@@ -30,7 +30,7 @@ from ..config import ExperimentConfig, Method, OptimizerKind, to_container
 from ..diffusion import NoiseSchedule, PhasePlan, SamplerConfig, composite_sample
 from ..geometry import MOTION_DIM, forward_kinematics, rot6d_to_matrix
 from ..models import AGRoL, AGRoLMLP, AvatarPoser, HAN, HANOutput, HeadKind, upper_body_feature_mask
-from .losses import avatarposer_loss, per_joint_l2
+from .losses import avatarposer_loss, diffusion_loss, per_joint_l2
 
 Predictor = Callable[[torch.Tensor], torch.Tensor]
 
@@ -133,19 +133,32 @@ class MotionModule(L.LightningModule):
         cond = batch["sparse"]
         t, noise = self._step_and_noise(batch["noise_seed"], x0.shape)
         x_t = self.schedule.q_sample(x0, t, noise)
-        losses = {}
+        losses, kind = {}, self.cfg.train.loss
         for name, net in self.networks.items():
-            out = net(x_t, t, cond)
+            out = self._training_call(name)(x_t, t, cond)
             if isinstance(net, HAN):
-                losses[f"{name}/final"] = per_joint_l2(out.final, x0)
+                losses[f"{name}/final"] = diffusion_loss(kind, out.final, x0)  # Eq. (3)
                 if self.cfg.train.intermediate_supervision and net.config.hmr:
-                    losses[f"{name}/coarse"] = per_joint_l2(out.coarse, x0)  # IS, Eq. (16)
+                    losses[f"{name}/coarse"] = diffusion_loss(kind, out.coarse, x0)  # IS, Eq. (16)
             else:
-                losses[name] = per_joint_l2(out, x0)
+                losses[name] = diffusion_loss(kind, out, x0)
         return losses
 
+    def _training_call(self, name: str) -> Callable:
+        """``networks[name]`` as training calls it: eager, or with ``train.compile`` its
+        ``torch.compile``d twin (made once; a plain dict, so not a submodule: the state_dict
+        and checkpoints stay those of the eager networks, and evaluation stays eager)."""
+        net = self.networks[name]
+        if not self.cfg.train.compile:
+            return net
+        compiled = self.__dict__.setdefault("_compiled_for_training", {})
+        if name not in compiled:
+            compiled[name] = torch.compile(net, dynamic=False)
+        return compiled[name]
+
     def _regression_losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        (name, net), = self.networks.items()
+        (name, _), = self.networks.items()
+        net = self._training_call(name)
         if self.method is Method.agrol_mlp:
             pred = net(batch["sparse"])  # (B, N, 132), real 6D (no normalisation: AGRoL-MLP, AvatarPoser)
             return {name: per_joint_l2(pred, batch["motion"])}
@@ -164,6 +177,13 @@ class MotionModule(L.LightningModule):
         datamodule = getattr(self.trainer, "datamodule", None)
         if datamodule is not None and getattr(datamodule, "train_set", None) is not None:
             datamodule.train_set.set_epoch(self.current_epoch)
+
+    def configure_gradient_clipping(self, optimizer, gradient_clip_val=None, gradient_clip_algorithm=None) -> None:
+        """Clip by norm per network (``clip_per_network``), else Lightning's joint clip."""
+        if not gradient_clip_val or not self.cfg.train.optim.clip_per_network:
+            return super().configure_gradient_clipping(optimizer, gradient_clip_val, gradient_clip_algorithm)
+        for net in self.networks.values():
+            torch.nn.utils.clip_grad_norm_(net.parameters(), gradient_clip_val)
 
     def configure_optimizers(self):
         o = self.cfg.train.optim

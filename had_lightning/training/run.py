@@ -1,15 +1,24 @@
 """``fit`` and ``test``: run folders, checkpoints, loggers, result tables.
 
-A run folder holds ``config.yaml`` (the resolved config), ``checkpoints/`` (``best.ckpt``
-by HAD's val MPJPE and ``last.ckpt`` for resuming), the logger output, and the tables
-``val_history.jsonl`` (one line per validation), ``val_metrics.md`` (end of ``fit``) and ``metrics.json`` / ``metrics.md`` (``test``).
-Re-running ``fit`` on a run folder that has ``last.ckpt`` resumes from it.
+A run folder holds ``config.yaml`` (the resolved config, paths in their portable form),
+``checkpoints/`` (``best.ckpt`` by HAD's val MPJPE and ``last.ckpt`` for resuming, written
+at every epoch's end and every ``train.checkpoint_every_n_steps`` steps), the logger output
+(``logs/metrics.csv``), ``val_history.jsonl`` (one line per validation), ``val_metrics.md``
+and ``training_curve.png`` (end of ``fit``). Re-running ``fit`` on a run folder that has
+``last.ckpt`` resumes from it (``resume.py``): the same steps as an uninterrupted run, one
+log history. ``test`` prints its table and writes ``metrics.json`` / ``metrics.md`` only
+into an ``out_dir`` it is given.
+
+Everything a user can get wrong (config values, the machine, the data, the output folder,
+the checkpoint file) is checked before any work starts and is one ``ConfigError`` line.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import sys
+import zipfile
 from pathlib import Path
 
 import lightning as L
@@ -17,25 +26,29 @@ import torch
 import yaml
 from lightning.pytorch.callbacks import ModelCheckpoint
 
-from ..config import (ConfigError, ExperimentConfig, LoggerKind, apply_overrides, from_container, to_container,
-                      to_yaml)
-from ..data.cache import prepare
-from ..data.datamodule import DataConfig, MotionDataModule
+from ..config import (ConfigError, ExperimentConfig, LoggerKind, apply_overrides, from_container, portable,
+                      to_container, to_yaml, validate)
+from ..data.cache import load_manifest, prepare
+from ..data.dataset import MotionCache, Normalizer
 from ..data.splits import load_split
-from ..data.dataset import MotionCache
 from ..evaluation import EvalResult, MeanPosePredictor, evaluate, evaluate_ground_truth, render_table
-from .callbacks import ProtocolValidation, evaluate_sharded
+from .callbacks import ProtocolValidation, TakeProgress, TrainingCurve, evaluate_sharded  # noqa: F401 (re-export)
 from .module import MotionModule
+from .resume import LAST, HistoryCSVLogger, ResumableDataModule, ResumeCheckpoint, ResumePoint, trim_history
+
+#: What a finished ``fit`` leaves beside its checkpoints (cleared when a run starts afresh).
+RUN_TABLES = ("val_history.jsonl", "val_metrics.md", "training_curve.png")
 
 
-def _loggers(cfg: ExperimentConfig, run_dir: Path) -> list:
+def _loggers(cfg: ExperimentConfig, run_dir: Path, resume: ResumePoint | None) -> list:
     from lightning.pytorch import loggers
 
     out = []
     for kind in cfg.logger.kinds:
         kind = LoggerKind(kind)
         if kind is LoggerKind.csv:
-            out.append(loggers.CSVLogger(save_dir=str(run_dir), name="logs", version=""))
+            out.append(HistoryCSVLogger(save_dir=str(run_dir), name="logs", version="",
+                                        keep_until_step=resume.global_step if resume else None))
         elif kind is LoggerKind.tensorboard:
             out.append(loggers.TensorBoardLogger(save_dir=str(run_dir), name="tensorboard", version=""))
         else:
@@ -45,52 +58,141 @@ def _loggers(cfg: ExperimentConfig, run_dir: Path) -> list:
     return out
 
 
+# ---- checks before any work ----------------------------------------------------------
+
+def check_output_dir(path: str | Path, what: str) -> Path:
+    """``path`` if it is (or can be made) a writable folder, else one ConfigError line."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ConfigError(f"{what} {path} is a file, not a folder")
+    existing = next(p for p in (path, *path.parents) if p.exists())
+    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+        raise ConfigError(f"{what} {path} is not writable ({existing} does not let us write)")
+    return path
+
+
+def check_machine(cfg: ExperimentConfig) -> None:
+    """The accelerator the config asks for is on this machine."""
+    accelerator = cfg.trainer.accelerator
+    if accelerator in ("gpu", "cuda") and not torch.cuda.is_available():
+        raise ConfigError(f"config error at 'trainer.accelerator': {accelerator!r}, but torch sees no CUDA GPU on "
+                          "this machine (use trainer.accelerator=cpu or auto)")
+    if accelerator == "mps" and not torch.backends.mps.is_available():
+        raise ConfigError("config error at 'trainer.accelerator': 'mps', but this machine has no MPS device "
+                          "(use trainer.accelerator=cpu or auto)")
+    if accelerator in ("gpu", "cuda") and isinstance(cfg.trainer.devices, int) and \
+            cfg.trainer.devices > torch.cuda.device_count():
+        raise ConfigError(f"config error at 'trainer.devices': {cfg.trainer.devices} GPUs asked, "
+                          f"this machine has {torch.cuda.device_count()}")
+
+
+def check_data_sources(cfg: ExperimentConfig) -> None:
+    """What ``data prepare`` would read exists (asked only when the cache must be made)."""
+    d = cfg.data
+    if not d.auto_prepare:
+        raise ConfigError(f"config error at 'data.cache_dir': no dataset cache at {d.cache_dir} and "
+                          "data.auto_prepare=false (run `python -m had_lightning data prepare`)")
+    missing = [s for s in d.sources if not Path(s).exists()]
+    if missing or not d.sources:
+        raise ConfigError(f"config error at 'data.sources': no such file or folder {missing[0] if missing else '(none given)'}")
+    if not Path(d.split).is_file():
+        raise ConfigError(f"config error at 'data.split': no such split file {d.split}")
+
+
+def _resume_point(cfg: ExperimentConfig, run_dir: Path) -> ResumePoint | None:
+    """The checkpoint a fit on ``run_dir`` resumes from (None: a fresh start), after checking
+    that the folder's run is this config's."""
+    last, saved = run_dir / "checkpoints" / LAST, run_dir / "config.yaml"
+    if not last.exists():
+        if (run_dir / "checkpoints" / "best.ckpt").exists():
+            raise ConfigError(f"config error: {run_dir} holds a finished run without {LAST} to resume from "
+                              "(pick a new run_dir)")
+        return None
+    if saved.exists():
+        try:
+            stored = yaml.safe_load(saved.read_text())
+        except yaml.YAMLError:
+            raise ConfigError(f"config error: {saved}: not valid YAML (fix it, or pick a new run_dir)") from None
+        previous, current = to_container(from_container(stored)), to_container(cfg)
+        previous.pop("trainer"), current.pop("trainer")  # devices and the like may change on resume
+        if previous != current:
+            changed = sorted(k for k in current if previous.get(k) != current[k])
+            raise ConfigError(f"config error: {run_dir} holds a run of another config (differs in: "
+                              f"{', '.join(changed)}); resume needs the same config (or pick a new run_dir)")
+    try:
+        return ResumePoint.read(last)
+    except Exception as err:  # noqa: BLE001 - any unreadable file is the same fault for the user
+        raise ConfigError(f"{last} is unreadable ({_first_line(err)}); delete it to train from the start") from None
+
+
+def _clear_fresh_run(run_dir: Path) -> None:
+    """A folder without last.ckpt: what a killed start left there is not a history to keep."""
+    for name in RUN_TABLES:
+        (run_dir / name).unlink(missing_ok=True)
+
+
+# ---- fit -----------------------------------------------------------------------------
+
 def fit(cfg: ExperimentConfig, callbacks: list[L.Callback] = ()) -> Path:
     """Train ``cfg`` in ``cfg.run_dir`` (resuming from its last.ckpt); returns the run folder.
 
     ``callbacks`` run after the HAD validation callback at each epoch's end, so they see
     its ``val/<method>/<metric>`` values (the sweeps' pruning callback reads them).
     """
-    run_dir = Path(cfg.run_dir)
-    ckpt_dir = run_dir / "checkpoints"
-    last = ckpt_dir / "last.ckpt"
-    saved = run_dir / "config.yaml"
-    if last.exists() and saved.exists():
-        previous, current = to_container(from_container(yaml.safe_load(saved.read_text()))), to_container(cfg)
-        previous.pop("trainer"), current.pop("trainer")  # devices and the like may change on resume
-        if previous != current:
-            raise ConfigError(f"config error: {run_dir} holds a run of another config; resume needs the same "
-                              "config (or pick a new run_dir)")
-    run_dir.mkdir(parents=True, exist_ok=True)
-    saved.write_text(to_yaml(cfg))
+    validate(cfg)
+    check_machine(cfg)
+    run_dir = check_output_dir(cfg.run_dir, "run_dir")
+    resume = _resume_point(cfg, run_dir)
+    if not (Path(cfg.data.cache_dir) / "manifest.json").exists():
+        check_data_sources(cfg)
 
     L.seed_everything(cfg.train.seed, workers=True, verbose=False)
-    datamodule = MotionDataModule(cfg.data, seed=cfg.train.seed)
+    datamodule = ResumableDataModule(cfg.data, seed=cfg.train.seed)
     datamodule.prepare_data()
-    datamodule.setup("fit")
-    cache = datamodule.cache
-    module = MotionModule(to_container(cfg), cache.normalizer.mean, cache.normalizer.std, cache.offsets)
+    cache = MotionCache(cfg.data.cache_dir, cfg.data.skeleton)
+    datamodule.cache = cache
+    train_takes = cache.split_features("train")
+    longest = max((s.num_frames for s in train_takes), default=0)
+    if longest < cfg.data.window:
+        raise ConfigError(f"config error at 'data.window': {cfg.data.window} frames is longer than every training "
+                          f"take of {cache.root} ({len(train_takes)} takes, the longest {longest} frames)")
     val_sequences = cache.split_features("val")
+    if not val_sequences:
+        raise ConfigError(f"config error at 'data.split': {cache.root} has no 'val' takes to validate on")
     if cfg.eval.max_sequences:
         val_sequences = val_sequences[: cfg.eval.max_sequences]
+    datamodule.setup("fit")
+
+    # Everything checked: from here on the run folder is written.
+    ckpt_dir = run_dir / "checkpoints"
+    ckpt_dir.mkdir(parents=True, exist_ok=True)
+    if resume is None:
+        _clear_fresh_run(run_dir)
+    else:
+        trim_history(run_dir / "val_history.jsonl", resume)
+        print(f"resuming {run_dir} from {LAST} (epoch {resume.epoch}, step {resume.global_step})", file=sys.stderr)
+    (run_dir / "config.yaml").write_text(to_yaml(cfg))
+
+    module = MotionModule(to_container(cfg), cache.normalizer.mean, cache.normalizer.std, cache.offsets)
+    t = cfg.trainer
+    history = run_dir / "val_history.jsonl"
     validation = ProtocolValidation(val_sequences, cache.offsets, cfg.data.window, cfg.eval.every_n_epochs,
-                                    cfg.eval.batch_windows, history_file=run_dir / "val_history.jsonl")
+                                    cfg.eval.batch_windows, history_file=history, progress=t.enable_progress_bar)
     primary = module.method_names()[0]
+    curve = TrainingCurve(run_dir / "training_curve.png", history, primary, t.log_every_n_steps)
     best = ModelCheckpoint(dirpath=ckpt_dir, filename="best", monitor=f"val/{primary}/mpjpe", mode="min",
                            save_top_k=1, save_on_train_epoch_end=True, auto_insert_metric_name=False)
-    resume = ModelCheckpoint(dirpath=ckpt_dir, save_last=True, save_top_k=0, every_n_epochs=1,
-                             save_on_train_epoch_end=True)
-    t = cfg.trainer
     trainer = L.Trainer(
         default_root_dir=str(run_dir), max_epochs=cfg.train.max_epochs, max_steps=cfg.train.max_steps,
         precision=cfg.train.precision, accelerator=t.accelerator, devices=t.devices, strategy=t.strategy,
         num_nodes=t.num_nodes, log_every_n_steps=t.log_every_n_steps, enable_progress_bar=t.enable_progress_bar,
         deterministic=t.deterministic, gradient_clip_val=cfg.train.optim.grad_clip or None,
-        callbacks=[validation, *callbacks, best, resume], logger=_loggers(cfg, run_dir), limit_val_batches=0,
+        callbacks=[validation, *callbacks, curve, best, ResumeCheckpoint(ckpt_dir, cfg.train.checkpoint_every_n_steps)],
+        logger=_loggers(cfg, run_dir, resume), limit_val_batches=0,
         num_sanity_val_steps=0, enable_model_summary=t.enable_progress_bar,
         use_distributed_sampler=False,  # MotionDataModule shards its crops itself (in order)
     )
-    trainer.fit(module, datamodule=datamodule, ckpt_path=str(last) if last.exists() else None)
+    trainer.fit(module, datamodule=datamodule, ckpt_path=str(ckpt_dir / LAST) if resume else None)
     if trainer.is_global_zero:
         table = validation_table(module, cache, val_sequences, cfg)
         (run_dir / "val_metrics.md").write_text(table + "\n")
@@ -107,39 +209,100 @@ def validation_table(module: MotionModule, cache: MotionCache, sequences, cfg: E
     return render_table(results, evaluate_ground_truth(sequences))
 
 
-def _score(module: MotionModule, sequences, offsets, cfg: ExperimentConfig, methods=None) -> list[EvalResult]:
+def _score(module: MotionModule, sequences, offsets, cfg: ExperimentConfig, methods=None,
+           progress: bool = False) -> list[EvalResult]:
     module.eval()
     results = []
     with torch.inference_mode():
         for name in methods or module.method_names():
-            results.append(evaluate(module.predictor(name), sequences, offsets, window=cfg.data.window,
-                                    batch_size=cfg.eval.batch_windows, method=name))
+            bar = TakeProgress(sequences, cfg.data.window, f"test {name}", enabled=progress)
+            try:
+                results.append(evaluate(bar.wrap(module.predictor(name)), sequences, offsets, window=cfg.data.window,
+                                        batch_size=cfg.eval.batch_windows, method=name))
+            finally:
+                bar.close()
         results.append(evaluate(MeanPosePredictor(module.mean.double()), sequences, offsets, window=cfg.data.window,
                                 batch_size=cfg.eval.batch_windows, method="mean pose"))
     return results
 
 
-def load_module(checkpoint: str | Path) -> MotionModule:
-    """A trained module from a checkpoint, or one clear error line (ConfigError)."""
+# ---- checkpoints ---------------------------------------------------------------------
+
+def _first_line(err: BaseException) -> str:
+    text = str(err).strip()
+    return text.splitlines()[0] if text else type(err).__name__
+
+
+def _unreadable(checkpoint: Path, err: BaseException) -> str:
+    """Why torch could not read ``checkpoint``, in words."""
+    with open(checkpoint, "rb") as f:
+        head = f.read(64)
+    objects = "Weights only load failed" in str(err)
+    if head.startswith(b"PK"):  # torch's zip format
+        if not zipfile.is_zipfile(checkpoint):
+            return f"truncated or damaged ({checkpoint.stat().st_size} bytes; its zip archive has no end)"
+        if not objects:
+            return f"a damaged archive ({_first_line(err)})"
+    elif not head.startswith(b"\x80"):  # not a pickle either
+        try:
+            head.decode("utf-8")
+            return "it is a text file, not a PyTorch checkpoint"
+        except UnicodeDecodeError:
+            return f"not a PyTorch checkpoint (it starts with {head[:8]!r})"
+    if objects:
+        return "it holds Python objects beyond tensors and plain containers: not a had_lightning checkpoint"
+    return f"not a PyTorch checkpoint ({_first_line(err)})"
+
+
+def read_checkpoint(checkpoint: str | Path) -> dict:
+    """A Lightning checkpoint file of ours as a dict, or one ConfigError line saying what it is."""
     checkpoint = Path(checkpoint)
     if not checkpoint.exists():
         raise FileNotFoundError(f"no checkpoint at {checkpoint}")
+    if checkpoint.is_dir():
+        raise ConfigError(f"checkpoint {checkpoint} is a folder (pass its .ckpt file, or --run FOLDER)")
+    if checkpoint.stat().st_size == 0:
+        raise ConfigError(f"checkpoint {checkpoint} is empty (0 bytes)")
     try:
-        return MotionModule.load_from_checkpoint(str(checkpoint), map_location="cpu")
-    except ConfigError:
-        raise
+        ckpt = torch.load(str(checkpoint), map_location="cpu", weights_only=True)
+    except Exception as err:  # noqa: BLE001 - torch raises many types for a bad file
+        raise ConfigError(f"checkpoint {checkpoint} is unreadable: {_unreadable(checkpoint, err)}") from None
+    if not isinstance(ckpt, dict) or not isinstance(ckpt.get("state_dict"), dict):
+        raise ConfigError(f"checkpoint {checkpoint} is not a Lightning checkpoint (no state_dict)")
+    hparams = ckpt.get("hyper_parameters")
+    if not isinstance(hparams, dict) or not isinstance(hparams.get("config"), dict):
+        what = "no hyper-parameters" if not hparams else f"hyper-parameters without a had_lightning config " \
+                                                         f"(keys: {', '.join(sorted(map(str, hparams))[:6])})"
+        raise ConfigError(f"checkpoint {checkpoint} has {what}: it was not written by `had_lightning fit`")
+    return ckpt
+
+
+def load_module(checkpoint: str | Path) -> MotionModule:
+    """A trained module from a checkpoint, or one clear error line (ConfigError)."""
+    ckpt = read_checkpoint(checkpoint)
+    try:
+        module = MotionModule(ckpt["hyper_parameters"]["config"])
+    except ConfigError as err:
+        raise ConfigError(f"checkpoint {checkpoint}: {err}") from None
+    module.on_load_checkpoint(ckpt)
+    try:
+        module.load_state_dict(ckpt["state_dict"])
     except (RuntimeError, KeyError) as err:
-        first = str(err).strip().splitlines()[0]
-        raise ConfigError(f"checkpoint {checkpoint} does not match this code's networks: {first}") from None
+        raise ConfigError(f"checkpoint {checkpoint} does not match this code's networks: {_first_line(err)}") from None
+    return module
 
 
 def find_checkpoint(run_dir: str | Path) -> Path:
+    if not Path(run_dir).is_dir():
+        raise FileNotFoundError(f"no run folder {run_dir}")
     ckpts = Path(run_dir) / "checkpoints"
-    for name in ("best.ckpt", "last.ckpt"):
+    for name in ("best.ckpt", LAST):
         if (ckpts / name).exists():
             return ckpts / name
     raise FileNotFoundError(f"no best.ckpt or last.ckpt under {ckpts}")
 
+
+# ---- test ----------------------------------------------------------------------------
 
 #: Config groups an evaluation may change on a trained module: how it is sampled and scored.
 EVAL_OVERRIDE_GROUPS = ("sampler", "eval")
@@ -155,42 +318,59 @@ def with_eval_overrides(cfg: ExperimentConfig, overrides: list[str]) -> Experime
 
 
 def _usable_cache(cache_dir: str | None, cfg: ExperimentConfig) -> Path:
-    """The cache to evaluate on: the one asked for, else the run's, else (a checkpoint from
-    another machine) this checkout's default cache, prepared from the default data if missing."""
+    """The cache to evaluate on: the one asked for (it must exist), else the run's own (its
+    path resolved in this checkout), prepared from the run's sources and split if missing."""
     if cache_dir:
+        load_manifest(Path(cache_dir))  # FileNotFoundError naming it
         return Path(cache_dir)
-    if (Path(cfg.data.cache_dir) / "manifest.json").exists():
-        return Path(cfg.data.cache_dir)
-    defaults = DataConfig()
-    split = cfg.data.split if Path(cfg.data.split).exists() else defaults.split
-    if not (Path(defaults.cache_dir) / "manifest.json").exists():
-        prepare([Path(s) for s in defaults.sources], Path(defaults.cache_dir), load_split(split))
-    return Path(defaults.cache_dir)
+    cache = Path(cfg.data.cache_dir)
+    if not (cache / "manifest.json").exists():
+        check_data_sources(cfg)
+        print(f"no dataset cache at {cache}: preparing it from {', '.join(cfg.data.sources)}", file=sys.stderr)
+        report = prepare([Path(s) for s in cfg.data.sources], cache, load_split(cfg.data.split))
+        if not report.usable:
+            raise ConfigError(f"no take converted into {cache}")
+    return cache
+
+
+def run_cache(module: MotionModule, cache_dir: str | Path) -> MotionCache:
+    """``cache_dir`` opened with the run's own skeleton and normalisation (from its checkpoint),
+    so any folder of prepared takes (no training takes needed) scores the run as its own did."""
+    return MotionCache(cache_dir, module.cfg.data.skeleton, offsets=module.offsets.double(),
+                       normalizer=Normalizer(module.mean.clone(), module.std.clone()))
 
 
 def test(checkpoint: str | Path, cache_dir: str | None = None, split: str = "test", out_dir: str | Path | None = None,
-         methods: list[str] | None = None, overrides: list[str] = ()) -> dict[str, dict[str, float]]:
+         methods: list[str] | None = None, overrides: list[str] = (), progress: bool = False) -> dict[str, dict[str, float]]:
     """Protocol evaluation of a trained module on a prepared dataset's ``split``.
 
-    ``overrides``: ``sampler.*`` / ``eval.*`` ``key=value`` items (e.g. ``sampler.steps=5``).
-    Writes ``metrics.json`` ({method: {metric: value}}) and ``metrics.md`` into
-    ``out_dir`` (default: the run folder above the checkpoint).
+    ``cache_dir``: any prepared folder (default: the run's); the run's skeleton and
+    normalisation are used, never the folder's. ``overrides``: ``sampler.*`` / ``eval.*``
+    ``key=value`` items (e.g. ``sampler.steps=5``). Prints the table; writes
+    ``metrics.json`` ({method: {metric: value}}) and ``metrics.md`` only into ``out_dir``
+    when one is given. ``progress``: a per-take bar on stderr.
     """
     module = load_module(checkpoint)
     if overrides:
         module.cfg = with_eval_overrides(module.cfg, list(overrides))
     cfg = module.cfg
-    cache = MotionCache(cache_dir or cfg.data.cache_dir, cfg.data.skeleton)
+    if methods:
+        unknown = [m for m in methods if m not in module.method_names()]
+        if unknown:
+            raise ConfigError(f"{checkpoint} has no method {unknown[0]!r} (it has: {', '.join(module.method_names())})")
+    out = check_output_dir(out_dir, "--out") if out_dir else None
+    cache = run_cache(module, _usable_cache(cache_dir, cfg))
     sequences = cache.split_features(split)
     if not sequences:
         raise ValueError(f"{cache.root} has no {split!r} takes")
-    results = _score(module, sequences, cache.offsets, cfg, methods)
+    results = _score(module, sequences, cache.offsets, cfg, methods, progress=progress)
     gt = evaluate_ground_truth(sequences)
     table = render_table(results, gt)
     metrics = {r.method: r.mean for r in results + [gt]}
-    out = Path(out_dir) if out_dir else Path(checkpoint).resolve().parents[1]
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=1))
-    (out / "metrics.md").write_text(f"{len(sequences)} {split} takes of {cache.root}\n\n{table}\n")
-    print(table)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "metrics.json").write_text(json.dumps(metrics, indent=1))
+        # The cache as a portable path (relative to the project, or ${mocap:}/...), like config.yaml.
+        (out / "metrics.md").write_text(f"{len(sequences)} {split} takes of {portable(str(cache.root))}\n\n{table}\n")
+    print(f"{len(sequences)} {split} takes of {cache.root}\n\n{table}")
     return metrics

@@ -1,11 +1,11 @@
 name: had
 method: had
-run_dir: /work/main/runs/had
+run_dir: runs/had
 data:
   sources:
-  - /work/shared/data/mocap
-  cache_dir: /work/main/cache/bundled
-  split: /work/main/configs/data/splits/bundled.yaml
+  - ${mocap:}
+  cache_dir: cache/bundled
+  split: configs/data/splits/bundled.yaml
   smplh_model: null
   fps: null
   mappings: []

@@ -31,3 +31,7 @@ exclude:
   cmu/bvh/mb/02_01: the same take as cmu/asfamc/02/02_01
   cmu/bvh/mb/05_06: its right hip twist flips by ~180 deg between frames (99th-percentile jump 108 deg/frame), a conversion artefact
   cmu/bvh/daz/standard: the Daz skeleton alone, 3 frames of rest pose
+# The mocap root also holds bandai2/data.zip: it is not part of this split (made for the
+# CMU data alone; the shipped runs trained on CMU only), so its takes are not read.
+folders:
+  none: [bandai2]

@@ -1,0 +1,91 @@
+"""The fidelity switches of issue 13 that live in training: Eq. (3)'s loss and per-network clipping."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+
+from had_lightning.config import load_config, to_container
+from had_lightning.training.losses import DiffusionLoss, diffusion_loss, per_joint_l2, squared_l2
+from had_lightning.training.module import MotionModule
+
+TINY = ["han.latent_dim=16", "han.ife_blocks=1", "han.hmr_dim=8", "data.window=12"]
+
+
+def test_losses_against_a_hand_computed_value():
+    pred = torch.zeros(1, 2, 132)
+    target = torch.zeros(1, 2, 132)
+    target[0, 0, :6] = torch.tensor([3.0, 4.0, 0, 0, 0, 0])  # joint 0, frame 0: |e| = 5
+    target[0, 1, 6:12] = torch.tensor([0, 0, 1.0, 0, 0, 0])  # joint 1, frame 1: |e| = 1
+    # 44 joint-frames: sum of norms 6, sum of squared norms 26
+    assert per_joint_l2(pred, target).item() == pytest.approx(6 / 44)
+    assert squared_l2(pred, target).item() == pytest.approx(26 / 44)
+    assert diffusion_loss(DiffusionLoss.squared_l2, pred, target).item() == pytest.approx(26 / 44)
+    assert diffusion_loss("per_joint_l2", pred, target).item() == pytest.approx(6 / 44)
+
+
+def test_loss_switch_reaches_the_training_loss():
+    losses = {}
+    for kind in DiffusionLoss:
+        torch.manual_seed(0)
+        module = MotionModule(to_container(load_config([], TINY + [f"train.loss={kind.value}"])))
+        g = torch.Generator().manual_seed(1)
+        batch = {"motion": torch.randn(2, 12, 132, generator=g), "sparse": torch.randn(2, 12, 54, generator=g),
+                 "noise_seed": torch.tensor([3, 4])}
+        losses[kind] = module._diffusion_losses(batch)["han_sp/final"]
+    # a randomly initialised network is far off (|e| per joint > 1): the square is the larger
+    assert losses[DiffusionLoss.squared_l2] > 1.5 * losses[DiffusionLoss.per_joint_l2]
+
+
+def _set_grads(module: MotionModule, scale: dict[str, float]) -> None:
+    for name, net in module.networks.items():
+        for p in net.parameters():
+            p.grad = torch.full_like(p, scale[name])
+
+
+def _norm(net: torch.nn.Module) -> float:
+    return torch.linalg.vector_norm(torch.stack([p.grad.norm() for p in net.parameters()])).item()
+
+
+def test_each_han_is_clipped_on_its_own():
+    """A huge gradient in HAN-AP must not shrink HAN-SP's step (the old joint clip did)."""
+    module = MotionModule(to_container(load_config([], TINY)))
+    _set_grads(module, {"han_sp": 1e-4, "han_ap": 10.0})
+    sp_before = _norm(module.networks["han_sp"])
+    assert sp_before < 1.0 < _norm(module.networks["han_ap"])
+    module.configure_gradient_clipping(None, 1.0, "norm")
+    assert _norm(module.networks["han_sp"]) == pytest.approx(sp_before, rel=1e-6)  # untouched
+    assert _norm(module.networks["han_ap"]) == pytest.approx(1.0, rel=1e-4)  # clipped to the bound
+
+
+def test_agrol_recipe_has_no_gradient_clip():
+    assert load_config([], ["experiment=agrol"]).train.optim.grad_clip == 0
+
+
+def test_roughness_of_known_signals():
+    """White noise: |Δ³| / |Δ¹| = sqrt(20 / 2) (Gaussian mean-absolute ratio); a sinusoid of
+    period P: (2π / P)²; a quadratic: 0 (its third difference vanishes)."""
+    from had_lightning.evaluation.roughness import roughness
+
+    g = torch.Generator().manual_seed(0)
+    assert roughness(torch.randn(20000, 4, generator=g)) == pytest.approx(10 ** 0.5, rel=0.02)
+    frames = torch.arange(2000.0)
+    assert roughness(torch.sin(frames * 2 * torch.pi / 100)[:, None]) == pytest.approx((2 * torch.pi / 100) ** 2, rel=0.01)
+    assert roughness((frames[:50] ** 2)[:, None].double()) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_coarse_roughness_on_the_shipped_pair(prepared_cache):
+    """The shipped pair denoising pure noise (k = 999): both coarse outputs are rougher than
+    the truth, and SP's TFP head is smoother than AP's (its whole output comes from f_T)."""
+    from had_lightning.data.dataset import MotionCache
+    from had_lightning.evaluation.roughness import coarse_roughness
+    from had_lightning.training.run import load_module
+
+    module = load_module(Path(__file__).resolve().parents[1] / "pretrained" / "had_default" / "checkpoints" / "best.ckpt")
+    rows = coarse_roughness(module, MotionCache(prepared_cache).split_features("val")[:2], steps=(999,))
+    by = {r.network: r for r in rows}
+    assert set(by) == {"han_sp", "han_ap"}
+    assert by["han_sp"].truth == by["han_ap"].truth
+    assert by["han_ap"].coarse > by["han_sp"].coarse > by["han_sp"].truth
