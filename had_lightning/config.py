@@ -6,19 +6,14 @@ job), then each YAML file, then ``key=value`` overrides; ``experiment=NAME`` loa
 range stops with one line (``ConfigError``). Each part's config lives beside the code it
 configures.
 
-Paths (``PATH_KEYS``) are absolute in memory. A relative path in a file or an override is
-relative to the project root (wherever the command runs from). What runs store (a run's
-``config.yaml``, a checkpoint's hyper-parameters, see ``to_container``) is portable: paths
-under the project are stored relative to it, paths under the motion-capture root as
-``${mocap:}/...`` (``$HAD_MOCAP_ROOT``, default ``../shared/data/mocap`` beside the
-project), and reading a stored config (``from_container``) resolves them against this
-checkout. Absolute paths of another checkout or machine (older checkpoints) are mapped
-into this one (``localize``), never used as they are.
+Paths (``PATH_KEYS``) are absolute in memory; relative ones in files and overrides are
+relative to the project root. What runs store (``to_container``: a run's ``config.yaml``,
+a checkpoint's hyper-parameters) holds them portably, and ``from_container`` resolves them
+in this checkout: the rules are in ``paths.py``.
 """
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -27,7 +22,8 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from .data.datamodule import REPO_ROOT, DataConfig, default_mocap_root
+from .data.datamodule import REPO_ROOT, DataConfig
+from .paths import MOCAP_MARK, PATH_KEYS, PROJECT_FOLDERS, absolute, localize, map_paths, mocap_root, portable  # noqa: F401
 from .diffusion import SamplerConfig, ScheduleConfig
 from .models import AGRoLConfig, AvatarPoserConfig, HANConfig
 from .training.losses import DiffusionLoss
@@ -164,94 +160,7 @@ def _one_line(err: OmegaConfBaseException) -> str:
     return f"config error at '{key}': {msg}" if key else f"config error: {msg}"
 
 
-# ---- paths ---------------------------------------------------------------------------
-
-#: The config keys that hold paths (a str, an optional str or a list of str).
-PATH_KEYS = ("run_dir", "data.sources", "data.cache_dir", "data.split", "data.smplh_model", "data.mappings")
-#: How a stored config writes the motion-capture root (an OmegaConf resolver: ``${mocap:}/cmu``).
-MOCAP_MARK = "${mocap:}"
-#: Top-level project folders: a foreign path through one of them is mapped into this checkout.
-PROJECT_FOLDERS = ("cache", "runs", "configs", "pretrained", "results", "sweeps")
-
-OmegaConf.register_resolver("mocap", lambda: mocap_root(), replace=True)
-
-
-def mocap_root() -> str:
-    """The motion-capture root of this machine: ``$HAD_MOCAP_ROOT`` or ``../shared/data/mocap``."""
-    return os.path.normpath(os.path.abspath(default_mocap_root()))
-
-
-def _under(path: str, root: str) -> str | None:
-    """``path`` relative to ``root`` (posix, "." for the root itself), or None if outside."""
-    rel = os.path.relpath(path, root)
-    return None if rel == ".." or rel.startswith(".." + os.sep) or os.path.isabs(rel) else rel.replace(os.sep, "/")
-
-
-def absolute(path: str) -> str:
-    """A path as the config holds it in memory: relative ones are relative to the project root."""
-    return os.path.normpath(os.path.join(str(REPO_ROOT), os.path.expanduser(path)))
-
-
-def portable(path: str) -> str:
-    """The stored form of ``path``: ``${mocap:}/...``, relative to the project, or absolute."""
-    if path.startswith(MOCAP_MARK):
-        return path
-    path = absolute(path)
-    for root, form in ((mocap_root(), lambda rel: MOCAP_MARK + ("" if rel == "." else "/" + rel)),
-                       (str(REPO_ROOT), lambda rel: rel)):
-        rel = _under(path, root)
-        if rel is not None:
-            return form(rel)
-    return path
-
-
-def _is_checkout(folder: str) -> bool:
-    return os.path.isfile(os.path.join(folder, "had_lightning", "__init__.py")) and \
-        os.path.isfile(os.path.join(folder, "pyproject.toml"))
-
-
-def localize(path: str) -> str:
-    """A stored path, resolved in this checkout.
-
-    Relative paths are relative to the project root. An absolute path that is not under this
-    checkout or this machine's mocap root is mapped when it names a place we know: the part
-    after ``shared/data/mocap`` goes under the mocap root; a path inside another checkout
-    (a folder holding ``had_lightning/`` and ``pyproject.toml``), or one that does not exist
-    here and runs through a project folder (``cache/``, ``runs/``, ...), goes to the same
-    place under this checkout. Anything else (the user's own data elsewhere) stays.
-    """
-    path = absolute(path)
-    if _under(path, str(REPO_ROOT)) is not None or _under(path, mocap_root()) is not None:
-        return path
-    parts = path.split(os.sep)
-    for i in range(len(parts) - 2):
-        if parts[i:i + 3] == ["shared", "data", "mocap"]:
-            return os.path.join(mocap_root(), *parts[i + 3:])
-    parent = os.path.dirname(path)
-    while parent != os.path.dirname(parent):
-        if _is_checkout(parent):
-            return os.path.normpath(os.path.join(str(REPO_ROOT), os.path.relpath(path, parent)))
-        parent = os.path.dirname(parent)
-    if not os.path.exists(path):
-        for i, part in enumerate(parts):
-            if part in PROJECT_FOLDERS:
-                return os.path.join(str(REPO_ROOT), *parts[i:])
-    return path
-
-
-def _map_paths(tree: dict, fn) -> dict:
-    """``tree`` (a plain config dict, changed in place) with ``fn`` applied to every PATH_KEYS value."""
-    for key in PATH_KEYS:
-        *parents, leaf = key.split(".")
-        node = tree
-        for name in parents:
-            node = node.get(name) if isinstance(node, dict) else None
-        if not isinstance(node, dict) or node.get(leaf) is None:
-            continue
-        value = node[leaf]
-        node[leaf] = [fn(str(v)) for v in value] if isinstance(value, (list, tuple)) else fn(str(value))
-    return tree
-
+# ---- paths (the rules are in paths.py) ------------------------------------------------
 
 def _paths_in_memory(cfg: ExperimentConfig, fn) -> ExperimentConfig:
     cfg.run_dir = fn(cfg.run_dir)
@@ -380,7 +289,7 @@ def from_container(data: dict) -> ExperimentConfig:
 def to_container(cfg: ExperimentConfig | DictConfig) -> dict:
     """Plain dict (enums as strings), paths in their portable form: what checkpoints and run
     folders store."""
-    return _map_paths(OmegaConf.to_container(OmegaConf.structured(cfg), enum_to_str=True), portable)
+    return map_paths(OmegaConf.to_container(OmegaConf.structured(cfg), enum_to_str=True), portable)
 
 
 def to_yaml(cfg: ExperimentConfig) -> str:

@@ -95,17 +95,11 @@ def _cases():
          "--out is a file"),
         ("reconstruct --threads -2", lambda t, m: (rec + ["--threads", "-2", "--output", str(t / "x.npz")], [t / "x.npz"]),
          "--threads must be at least 1, got -2"),
-        ("render --threads -2", lambda t, m: (ren + ["--threads", "-2", "--output", str(t / "x.gif")], [t / "x.gif"]),
-         "--threads must be at least 1, got -2"),
+        *[(f"render {option} {value}", _render_with(ren, option, value), f"{option} must be at least 1, got {value}")
+          for option, value in (("--threads", "-2"), ("--dpi", "0"), ("--stride", "0"), ("--max-frames", "0"))],
         ("export --threads -2", lambda t, m: (exp + ["--threads", "-2", "--out", str(t / "onnx")], [t / "onnx"]),
          "--threads must be at least 1, got -2"),
         ("stream --threads -2", lambda t, m: (stream + ["--threads", "-2"], []), "--threads must be at least 1, got -2"),
-        ("render --dpi 0", lambda t, m: (ren + ["--dpi", "0", "--output", str(t / "x.gif")], [t / "x.gif"]),
-         "--dpi must be at least 1, got 0"),
-        ("render --stride 0", lambda t, m: (ren + ["--stride", "0", "--output", str(t / "x.gif")], [t / "x.gif"]),
-         "--stride must be at least 1, got 0"),
-        ("render --max-frames 0", lambda t, m: (ren + ["--max-frames", "0", "--output", str(t / "x.gif")], [t / "x.gif"]),
-         "--max-frames must be at least 1, got 0"),
         ("render .avi", lambda t, m: (ren + ["--output", str(t / "x.avi")], [t / "x.avi"]), "use .mp4 or .gif"),
         ("an .npy renamed .npz", lambda t, m: (["reconstruct", "--run", RUN, "--input", str(_npy_as_npz(t)),
                                                  "--output", str(t / "x.bvh")], [t / "x.bvh"]),
@@ -142,9 +136,16 @@ def _cases():
         ("--from-mocap BVH with a value of 1e308", lambda t, m: (
             ["reconstruct", "--run", RUN, "--from-mocap", str(_huge_bvh(t, m)), "--output", str(t / "x.npz")],
             [t / "x.npz"]), "1e+308"),
+        ("--unit that contradicts the body", lambda t, m: (
+            ["reconstruct", "--run", RUN, "--from-mocap", str(_copy_bvh(t, m)), "--unit", "m", "--output", str(t / "x.npz")],
+            [t / "x.npz"]), "assumed metres (--unit m): the body comes out 157 m tall"),
         ("--unit on a tracking file", lambda t, m: (rec + ["--unit", "cm", "--output", str(t / "x.bvh")], [t / "x.bvh"]),
          "--unit is for --from-mocap"),
     ]
+
+
+def _render_with(render: list[str], option: str, value: str):
+    return lambda t, m: (render + [option, value, "--output", str(t / "x.gif")], [t / "x.gif"])
 
 
 def _copy_bvh(tmp: Path, mocap_root: Path) -> Path:

@@ -222,3 +222,41 @@ def test_online_reconstruction_is_causal(run_dir, prepared_cache):
     second = reconstruct(module, short, "had", online=True, batch_size=16)
     assert torch.equal(first.positions[:k], second.positions[:k])  # pose i is tracking frame i + 1
     assert not torch.allclose(first.positions[k + 5], second.positions[k + 5], atol=1e-3)
+
+
+def test_unit_flag_reads_the_mocap_in_that_unit(run_dir, tmp_path, mocap_root):
+    lines = (mocap_root / "cmu" / "bvh" / "daz" / "salsa" / "05.bvh").read_text().split("\n")
+    first = next(k for k, line in enumerate(lines) if line.startswith("Frame Time")) + 1
+    frames = next(k for k, line in enumerate(lines) if line.startswith("Frames"))
+    lines[frames] = "Frames: 120"
+    short = tmp_path / "short.bvh"
+    short.write_text("\n".join(lines[: first + 120]) + "\n")  # the Daz export is in centimetres
+    for unit in ("auto", "cm"):
+        assert cli_main(["reconstruct", "--run", str(run_dir), "--from-mocap", str(short), "--unit", unit,
+                         "--output", str(tmp_path / f"{unit}.npz")]) == 0
+    auto, cm = load_npz(tmp_path / "auto.npz"), load_npz(tmp_path / "cm.npz")
+    assert torch.equal(auto.truth.positions, cm.truth.positions)
+    height = float(cm.truth.positions[0, Joint.head, 2] - cm.truth.positions[0, :, 2].min())
+    assert 1.2 < height < 2.0  # a person, in metres
+
+
+def test_asf_flag_gives_an_amc_its_skeleton(run_dir, tmp_path, mocap_root, capsys):
+    import shutil
+
+    subject = mocap_root / "cmu" / "asfamc" / "01"
+    lines = (subject / "01_01.amc").read_text().split("\n")
+    end = lines.index("241")  # the first 240 frames (120 fps: 2 s)
+    alone = tmp_path / "alone"
+    alone.mkdir()
+    (alone / "take_01.amc").write_text("\n".join(lines[:end]) + "\n")
+    beside = tmp_path / "beside"
+    beside.mkdir()
+    shutil.copyfile(alone / "take_01.amc", beside / "take_01.amc")
+    shutil.copyfile(subject / "01.asf", beside / "take.asf")  # where the reader looks by itself
+    assert cli_main(["reconstruct", "--run", str(run_dir), "--from-mocap", str(alone / "take_01.amc"),
+                     "--asf", str(subject / "01.asf"), "--output", str(tmp_path / "flag.npz")]) == 0
+    assert cli_main(["reconstruct", "--run", str(run_dir), "--from-mocap", str(beside / "take_01.amc"),
+                     "--output", str(tmp_path / "beside.npz")]) == 0
+    flag, found = load_npz(tmp_path / "flag.npz"), load_npz(tmp_path / "beside.npz")
+    assert flag.num_frames == 119 and torch.equal(flag.truth.positions, found.truth.positions)
+    assert sorted(p.name for p in alone.iterdir()) == ["take_01.amc"]  # nothing left beside the user's file

@@ -77,6 +77,34 @@ def test_bench_json_online_training_and_table(quick):
         assert c["loss_rel_diff"] < 1e-2, (name, c)
         assert c["loss_eager"] > 0 and c["compile_s"] > 0
     assert "Training steps/s" in printed
+    points = result["operating_points"]
+    agrol = next(r for r in points if r["method"] == "agrol")
+    assert agrol["vs_agrol"] == 1.0 and agrol["network_calls"] == 5
+    for row in points:
+        assert row["vs_agrol"] == pytest.approx(row["ms_per_pose"] / agrol["ms_per_pose"], rel=1e-6)
+    had2 = next(r for r in points if r["method"] == "had" and r["steps"] == 2)
+    assert had2["network_calls"] == 2 * 1 + 1  # R = 2 at 25 % PMR: Rp = 1 (2 calls), Ra = 1
+    assert result["had_vs_agrol_at"]["2"] == had2["vs_agrol"]
+    frontier = result["online_frontier"]
+    assert {r["backend"] for r in frontier} == {"eager", "onnxruntime"}
+    for row in frontier:
+        assert 0 < row["p50_ms"] <= row["p99_ms"]
+        assert row["gflops"] == pytest.approx(row["gflop_per_frame"] / (row["p50_ms"] / 1e3), rel=1e-6)
+    assert "Online, one new frame, 1 thread, by run" in printed
+
+
+def test_bench_draws_its_roofline_beside_an_explicit_out(quick, tmp_path):
+    from had_lightning.bench.roofline import roofline_points, write_roofline
+
+    result, _ = quick
+    points = roofline_points(result)
+    labels = {p["label"] for p in points}
+    assert "had one network call" in labels and any(label.startswith("online") for label in labels)
+    had = next(p for p in points if p["label"] == "had offline bf16")
+    call = next(p for p in points if p["label"] == "had one network call")
+    assert call["gflop_per_call"] == pytest.approx(had["gflop_per_call"] / result[result["size"]]["had"]["network_calls"])
+    path = write_roofline(result, tmp_path / "roof.png")
+    assert path.stat().st_size > 10_000
 
 
 def test_quick_bench_never_writes_the_shipped_bench_json(tmp_path, monkeypatch):

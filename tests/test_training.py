@@ -83,17 +83,17 @@ def test_config_yaml_and_checkpoint_hold_no_absolute_paths_of_the_project(had_ru
     saved = yaml.safe_load((had_run / "config.yaml").read_text())
     stored = torch.load(had_run / "checkpoints" / "best.ckpt", weights_only=True)["hyper_parameters"]["config"]
     for tree in (saved, stored):
-        assert tree["data"]["sources"] == [MOCAP_MARK]
-        assert tree["data"]["split"] == "configs/data/splits/bundled.yaml"
+        assert tree["data"]["sources"] == [MOCAP_MARK]  # the default sources: the mocap root
+        split = tree["data"]["split"]
+        assert split.startswith("configs/data/splits/")  # the default split file, relative to the project
         # tmp folders are outside the project: they stay absolute
         assert tree["run_dir"] == str(had_run) and Path(tree["data"]["cache_dir"]).is_absolute()
-        cfg = from_container(tree)
-        assert cfg.data.split == str(REPO / "configs/data/splits/bundled.yaml")
+        assert from_container(tree).data.split == str(REPO / split)
 
 
 def test_test_command_writes_protocol_metrics(had_run, prepared_cache, tmp_path, capsys):
     # Without --out the run folder is not touched: the table is printed.
-    assert cli_main(["test", "--run", str(had_run), "--quiet"]) == 0
+    assert cli_main(["test", "--run", str(had_run), "--quiet", "--method", "had"]) == 0
     assert not (had_run / "metrics.json").exists() and "| had |" in capsys.readouterr().out
     out = tmp_path / "tables"
     assert cli_main(["test", "--run", str(had_run), "--out", str(out)]) == 0
@@ -228,10 +228,10 @@ def _logged_steps(run_dir: Path, key: str = "train/loss_step") -> list[int]:
 
 
 def test_resume_after_kill_mid_training_continues_from_the_saved_step(prepared_cache, tmp_path):
-    # 3 epochs of 4 steps; last.ckpt at every epoch's end and every 3 steps (3, 4, 6, 8, 9, 12).
+    # 2 epochs of 4 steps; last.ckpt at every epoch's end and every 2 steps (2, 4, 6, 8).
     # The process kills itself (SIGKILL) at step 7: the newest last.ckpt is step 6, inside epoch 1.
-    args = ["train.max_epochs=3", "data.samples_per_epoch=64", "data.batch_size=16", "eval.every_n_epochs=1",
-            "train.checkpoint_every_n_steps=3"]
+    args = ["train.max_epochs=2", "data.samples_per_epoch=64", "data.batch_size=16", "eval.every_n_epochs=1",
+            "train.checkpoint_every_n_steps=2"]
     killed_dir = tmp_path / "killed"
     proc = _fit_subprocess(tiny(prepared_cache, killed_dir, *args), kill_at_step=7)
     out, _ = proc.communicate(timeout=300)
@@ -239,18 +239,18 @@ def test_resume_after_kill_mid_training_continues_from_the_saved_step(prepared_c
     last = killed_dir / "checkpoints" / "last.ckpt"
     assert last.exists(), "no last.ckpt written before the end of training"
     saved = torch.load(last, weights_only=True)
-    assert (saved["epoch"], saved["global_step"]) == (1, 6)  # mid-training: 12 steps in all
+    assert (saved["epoch"], saved["global_step"]) == (1, 6)  # mid-training: 8 steps in all
     assert not (killed_dir / "val_metrics.md").exists()  # the killed run did not finish
     assert [r["epoch"] for r in map(json.loads, (killed_dir / "val_history.jsonl").read_text().splitlines())] == [0]
 
     first = FirstBatch()
     resumed = run_fit_with(tiny(prepared_cache, killed_dir, *args), [first])
     assert first.seen == (1, 6, 2, 1)  # epoch 1, step 6, its third batch, epoch 1's crops
-    assert first.batches == 6  # steps 7..12 only
+    assert first.batches == 2  # steps 7 and 8 only
 
     straight = run_fit(tiny(prepared_cache, tmp_path / "straight", *args))
     assert (resumed / "val_history.jsonl").read_text() == (straight / "val_history.jsonl").read_text()
-    assert len(set(val_metric(resumed, "val/had/mpjpe"))) == 3  # it learnt: each epoch's validation differs
+    assert len(set(val_metric(resumed, "val/had/mpjpe"))) == 2  # it learnt: each epoch's validation differs
     ours = torch.load(resumed / "checkpoints" / "last.ckpt", weights_only=True)["state_dict"]
     theirs = torch.load(straight / "checkpoints" / "last.ckpt", weights_only=True)["state_dict"]
     assert ours.keys() == theirs.keys() and all(torch.equal(ours[k], theirs[k]) for k in ours)

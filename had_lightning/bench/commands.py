@@ -8,6 +8,9 @@ import os
 import sys
 from pathlib import Path
 
+#: The full bench's roofline-style figure (README "Speed"); the repo root is two folders up.
+ROOFLINE = Path(__file__).resolve().parents[2] / "docs" / "images" / "bench_roofline.png"
+
 
 def register(subparsers) -> None:
     bench = subparsers.add_parser("bench", help="speed of HAD and its peers on this machine (bench.json + table)")
@@ -67,6 +70,11 @@ def _bench(args: argparse.Namespace) -> int:
     result = run_bench(options, command=command)
     print(render(result))
     if out is not None:
+        from .roofline import write_roofline
+
         out.write_text(json.dumps(result, indent=1) + "\n")
-        print(f"\nwrote {out}")
+        # the shipped bench's figure lives with the README's; an explicit --out keeps its own beside it
+        figure = ROOFLINE if not args.out else out.with_name(out.stem + "_roofline.png")
+        write_roofline(result, figure)
+        print(f"\nwrote {out} and {figure}")
     return 0

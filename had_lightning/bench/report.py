@@ -101,6 +101,24 @@ def render(result: dict) -> str:
         for name, c in result["training_throughput"].items():
             lines.append(f"| {name} | {_f(c['eager_steps_per_s'], 2)} | {_f(c['compiled_steps_per_s'], 2)} "
                          f"| **{c['ratio']:.2f}** | {_f(c['compile_s'], 0)} | {c['loss_rel_diff']:.1e} |")
+    if "operating_points" in result:
+        lines += ["", f"Offline operating points ({fast}; accuracy: the checkpoint on its val takes, "
+                  "'-' without one):", "",
+                  "| method | R | network calls | ms / pose | vs AGRoL | val MPJPE | val jitter |",
+                  "|---|---:|---:|---:|---:|---:|---:|"]
+        for row in result["operating_points"]:
+            acc = [_f(row['val_mpjpe'], 2) if row['val_mpjpe'] is not None else "-",
+                   _f(row['val_jitter'], 2) if row['val_jitter'] is not None else "-"]
+            lines.append(f"| {row['method']} | {row['steps']} | {row['network_calls']} | {_f(row['ms_per_pose'], 4)} "
+                         f"| **{row['vs_agrol']:.2f}** | {acc[0]} | {acc[1]} |")
+    if "online_frontier" in result:
+        lines += ["", "Online, one new frame, 1 thread, by run (window N), steps R and backend:", "",
+                  "| run | N | R | backend | calls | p50 ms | p99 ms | GFLOP / frame | GFLOP/s |",
+                  "|---|---:|---:|---|---:|---:|---:|---:|---:|"]
+        for row in result["online_frontier"]:
+            lines.append(f"| {row['run']} | {row['window']} | {row['steps']} | {row['backend']} | {row['network_calls']} "
+                         f"| {_f(row['p50_ms'], 2)} | {_f(row['p99_ms'], 2)} | {_f(row['gflop_per_frame'], 3)} "
+                         f"| {_f(row['gflops'], 1)} |")
     if "compile" in result:
         lines += ["", f"torch.compile ({fast}, cold cache):", "",
                   "| method | compile s | eager ms / pose | compiled ms / pose | speed-up | pays off after (windows) |",

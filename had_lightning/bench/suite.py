@@ -33,6 +33,15 @@ class BenchOptions:
     # mode times the tiny size and only AGRoL-MLP (the cheapest compile), so that the test stays short.
     throughput_steps: int = 6
     throughput_methods: tuple[str, ...] = ("had", "agrol", "agrol_mlp", "avatarposer")
+    # Offline operating points: HAD at these R against AGRoL, (ms/pose, val MPJPE, jitter);
+    # the accuracy from `checkpoint` (HAD) and `agrol_checkpoint` on their own val takes.
+    operating_steps: tuple[int, ...] = (8, 5, 4)
+    agrol_checkpoint: str = str(REPO_ROOT / "pretrained" / "agrol" / "checkpoints" / "best.ckpt")
+    # Online latency frontier: these trained runs x online_steps x online_backends, 1 thread.
+    online_runs: tuple[str, ...] = (str(REPO_ROOT / "pretrained" / "had_default"), str(REPO_ROOT / "pretrained" / "had_online"))
+    online_steps: tuple[int, ...] = (8, 5, 4, 2)
+    online_backends: tuple[str, ...] = ("eager", "compiled", "onnxruntime")
+    frontier_frames: int = 60
     compile: bool = False  # cold torch.compile of HAD and AGRoL at the first size (~3 min more)
     han_sizes: bool = True  # HAD at smaller HANs against AGRoL
     kernels: bool = True
@@ -47,7 +56,8 @@ class BenchOptions:
         """Seconds, not minutes: tiny networks, one thread, few rounds, no checkpoint (the test's run)."""
         return cls(sizes=("tiny",), threads=1, rounds=2, peak_size=512, scaling_batches=(1, 4), online_frames=8,
                    training_steps=2, training_rounds=1, training_size="tiny", accuracy=False,
-                   throughput_steps=2, throughput_methods=("agrol_mlp",))
+                   throughput_steps=2, throughput_methods=("agrol_mlp",), operating_steps=(2,),
+                   online_runs=(), online_steps=(2,), online_backends=("eager", "onnxruntime"), frontier_frames=4)
 
 
 def _log(message: str) -> None:
@@ -86,6 +96,7 @@ def _run(options: BenchOptions, command: str) -> dict:
     from .pair import pair_against_two_calls
     from .peak import matmul_peaks
     from .profile import sampler_time_by_op
+    from .operating import operating_points
     from .throughput import training_throughput
     from .training import training_cost
 
@@ -120,6 +131,7 @@ def _run(options: BenchOptions, command: str) -> dict:
     result["had_vs_agrol"] = result[first]["had_vs_agrol"]
     result["had_peak_fraction"] = result[first]["had_peak_fraction"]
     result["size"] = first
+    result["window"] = size_config(first).data.window
 
     cfg = size_config(first)
     batch = options.batch[first]
@@ -153,6 +165,16 @@ def _run(options: BenchOptions, command: str) -> dict:
             tcfg = replace(tcfg, data=replace(tcfg.data, batch_size=8))
         result["training_throughput"] = training_throughput(
             tcfg, options.throughput_steps, tuple(Method(m) for m in options.throughput_methods))
+    if options.operating_steps:
+        _log(f"offline operating points: HAD at R = {', '.join(map(str, options.operating_steps))} against AGRoL")
+        result["operating_points"] = operating_points(
+            cfg, options.operating_steps, batch, options.rounds, fast, options.checkpoint, options.agrol_checkpoint,
+            options.cache, options.accuracy_takes)
+        had_at = {row["steps"]: row for row in result["operating_points"] if row["method"] == "had"}
+        result["had_vs_agrol_at"] = {str(r): row["vs_agrol"] for r, row in had_at.items()}
+    if options.online_steps:
+        _log("online latency frontier (1 thread): runs x R x backends")
+        result["online_frontier"] = online_frontier(options, cfg)
     if options.compile:
         _log("torch.compile (cold cache)")
         result["compile"] = compile_gain(cfg, batch, options.rounds, fast)
@@ -166,3 +188,21 @@ def _run(options: BenchOptions, command: str) -> dict:
         result["bf16_metrics"] = {"skipped": "not asked for (--quick)"}
     result["seconds"] = time.perf_counter() - started
     return result
+
+
+def online_frontier(options: BenchOptions, cfg) -> list[dict]:
+    """The latency frontier of the trained runs in ``options.online_runs`` that exist here
+    (random weights at ``cfg``'s size, named "untrained", when none does: the quick mode)."""
+    from .pareto import latency_frontier
+    from .sampling import build_modules
+
+    modules = {}
+    for run in options.online_runs:
+        ckpt = Path(run) / "checkpoints" / "best.ckpt"
+        if ckpt.exists():
+            from ..training.run import load_module
+
+            modules[Path(run).name] = load_module(ckpt).eval()
+    if not modules:
+        modules = {"untrained": build_modules(cfg)["had"]}
+    return latency_frontier(modules, options.online_steps, options.online_backends, options.frontier_frames)

@@ -180,12 +180,13 @@ class TrainingCurve(L.Callback):
             self.draw(read_history(self.history_file))
 
     def draw(self, history: list[dict]) -> Path:
-        import matplotlib
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
 
-        matplotlib.use("Agg")
-        from matplotlib import pyplot as plt
-
-        fig, (left, right) = plt.subplots(1, 2, figsize=(10, 3.6), constrained_layout=True)
+        # A Figure on the Agg canvas, not pyplot: no global backend is chosen or changed.
+        fig = Figure(figsize=(10, 3.6), layout="constrained")
+        FigureCanvasAgg(fig)
+        left, right = fig.subplots(1, 2)
         if self.losses:
             steps, values = zip(*self.losses)
             left.plot(steps, values, lw=1)
@@ -202,7 +203,6 @@ class TrainingCurve(L.Callback):
         right.set(xlabel="step", title=f"validation ({self.method})")
         tmp = self.figure.with_name(self.figure.stem + ".tmp.png")
         fig.savefig(tmp, dpi=100)
-        plt.close(fig)
         os.replace(tmp, self.figure)
         return self.figure
 

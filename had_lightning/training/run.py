@@ -32,7 +32,7 @@ from ..data.cache import load_manifest, prepare
 from ..data.dataset import MotionCache, Normalizer
 from ..data.splits import load_split
 from ..evaluation import EvalResult, MeanPosePredictor, evaluate, evaluate_ground_truth, render_table
-from .callbacks import ProtocolValidation, TakeProgress, TrainingCurve, evaluate_sharded  # noqa: F401 (re-export)
+from .callbacks import ProtocolValidation, TakeProgress, TrainingCurve
 from .module import MotionModule
 from .resume import LAST, HistoryCSVLogger, ResumableDataModule, ResumeCheckpoint, ResumePoint, trim_history
 

@@ -1,0 +1,78 @@
+"""Offline operating points: HAD at several sampler steps R against AGRoL, each as
+(ms per pose, val MPJPE, jitter), so that "as cheap as AGRoL at equal accuracy" is measured.
+
+The cost is timed on random weights at the bench's size (the cost of a network does not
+depend on its weights), HAD at each R and AGRoL at its own 5 steps interleaved in the same
+rounds, in the bench's fast precision. The accuracy of each R comes from a trained HAD
+checkpoint on the val split (the sampler's steps are a test-time choice: no retraining),
+and AGRoL's from a trained AGRoL checkpoint when one is given.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import torch
+
+from ..config import ExperimentConfig
+from ..diffusion import denoiser_calls
+from .sampling import build_modules, random_sparse
+from .timing import interleaved
+
+
+@dataclass
+class OperatingPoint:
+    method: str  # "had" or "agrol"
+    steps: int  # R
+    network_calls: int  # per window
+    ms_per_pose: float
+    vs_agrol: float  # ms_per_pose / AGRoL's (timed in the same rounds)
+    val_mpjpe: float | None  # cm, on the checkpoint's val takes (None: no checkpoint)
+    val_jitter: float | None  # 10² m/s³
+
+
+def _val_metrics(checkpoint: str | Path | None, cache: str | Path, method: str, steps: int | None,
+                 max_sequences: int) -> dict[str, float] | None:
+    """MPJPE and jitter of ``method`` at ``steps`` on the val split, or None without a checkpoint."""
+    if not checkpoint or not Path(checkpoint).exists() or not (Path(cache) / "manifest.json").exists():
+        return None
+    from ..data.dataset import MotionCache, Normalizer
+    from ..evaluation import evaluate
+    from ..training.run import load_module
+
+    module = load_module(checkpoint).eval()
+    # the run's own skeleton and normalisation, never the folder's
+    sequences = MotionCache(cache, module.cfg.data.skeleton, offsets=module.offsets,
+                            normalizer=Normalizer(module.mean, module.std)).split_features("val")
+    sequences = sequences[:max_sequences] if max_sequences else sequences
+    sampler = module.cfg.sampler if steps is None else replace(module.cfg.sampler, steps=steps)
+    with torch.inference_mode():
+        result = evaluate(module.predictor(method, sampler=sampler), sequences, module.offsets,
+                          window=module.cfg.data.window, batch_size=module.cfg.eval.batch_windows, method=method)
+    return {"mpjpe": result.mean["mpjpe"], "jitter": result.mean["jitter"]}
+
+
+def operating_points(cfg: ExperimentConfig, steps: tuple[int, ...], batch: int, rounds: int, fast: str,
+                     had_checkpoint: str | Path | None, agrol_checkpoint: str | Path | None, cache: str | Path,
+                     max_sequences: int = 0) -> list[dict]:
+    """HAD at each of ``steps`` and AGRoL, as OperatingPoint dicts (AGRoL last)."""
+    modules = build_modules(cfg)
+    had, agrol = modules["had"], modules["agrol"]
+    sparse = random_sparse(batch, cfg.data.window)
+    calls = {f"had_R{r}": had.predictor("had", sampler=replace(had.cfg.sampler, steps=r), precision=fast) for r in steps}
+    calls["agrol"] = agrol.predictor("agrol", precision=fast)
+    timings = interleaved({k: (lambda f=f: f(sparse)) for k, f in calls.items()}, rounds=rounds)
+    poses = batch * cfg.data.window
+    agrol_ms = timings["agrol"].median / poses * 1e3
+    rows = []
+    for r in steps:
+        ms = timings[f"had_R{r}"].median / poses * 1e3
+        acc = _val_metrics(had_checkpoint, cache, "had", r, max_sequences) or {}
+        calls_r = denoiser_calls(had.sampling_plan("had", replace(had.cfg.sampler, steps=r))[1])
+        rows.append(OperatingPoint("had", r, calls_r, ms, ms / agrol_ms, acc.get("mpjpe"), acc.get("jitter")))
+    acc = _val_metrics(agrol_checkpoint, cache, "agrol", None, max_sequences) or {}
+    agrol_plan = agrol.sampling_plan("agrol")[1]
+    rows.append(OperatingPoint("agrol", agrol_plan.steps, denoiser_calls(agrol_plan), agrol_ms, 1.0,
+                               acc.get("mpjpe"), acc.get("jitter")))
+    return [asdict(r) for r in rows]
