@@ -17,6 +17,7 @@ COMMAND_MODULES = (
     "had_lightning.sweeps.commands",  # sweep, table
     "had_lightning.apps.commands",  # reconstruct, render, export
     "had_lightning.bench.commands",  # bench
+    "had_lightning.training.commands",  # ship
 )
 
 

@@ -176,3 +176,19 @@ def test_export_without_its_extra_stops_in_one_line(run_dir, tmp_path, capsys, m
     err = capsys.readouterr().err
     assert err.strip().splitlines() == ["error: export needs onnxscript: pip install 'had_lightning[export]'"]
     assert not (tmp_path / "out").exists()
+
+
+def test_onnxruntime_backend_samples_what_pytorch_samples(module):
+    """``stream --backend onnxruntime``: the same sampler loop with each HAN run by ONNX
+    Runtime gives PyTorch's poses (fixed and per-window noise alike)."""
+    from had_lightning.apps.backends import Backend, resolve
+    from had_lightning.apps.online import NoiseMode, sampler_predictor
+
+    assert resolve("auto") is Backend.onnxruntime  # the [export] extra is installed in the test env
+    sparse = torch.randn(2, WINDOW, SPARSE_DIM, generator=torch.Generator().manual_seed(3))
+    for noise in NoiseMode:
+        eager = sampler_predictor(module, "had", noise, backend="eager")(sparse)
+        ort = sampler_predictor(module, "had", noise, backend="onnxruntime")(sparse)
+        assert (ort - eager).abs().max().item() < TOLERANCE, noise
+    assert (sampler_predictor(module, "had", NoiseMode.fixed)(sparse)
+            - sampler_predictor(module, "had", NoiseMode.per_window)(sparse)).abs().max() > 1e-3  # noise matters

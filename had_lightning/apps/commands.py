@@ -14,6 +14,10 @@ from pathlib import Path
 
 #: ``render --dpi`` above this would draw frames of tens of megapixels.
 MAX_DPI = 1000
+#: What ``stream`` runs without --run/--ckpt: the shipped online run (48-frame window, R = 4;
+#: README "Online").
+DEFAULT_STREAM_RUN = Path(__file__).resolve().parents[2] / "pretrained" / "had_online"
+
 
 def _faults() -> tuple[type, ...]:
     """The faults a command turns into one error line."""
@@ -227,20 +231,23 @@ def _stream(args: argparse.Namespace) -> int:
         from .model import load_trained
         from .online import NoiseMode
 
-        module = load_trained(args.run, args.ckpt, args.steps)
+        run = args.run if (args.run or args.ckpt) else str(DEFAULT_STREAM_RUN)
+        module = load_trained(run, args.ckpt, args.steps)
         if args.input:
             from .stream_file import stream_file
 
             report = stream_file(module, args.input, args.method, NoiseMode(args.noise), args.convention,
-                                 args.calibration, progress=True)
+                                 args.calibration, progress=True, backend=args.backend)
         else:
-            from ..data.dataset import MotionCache
+            from ..data.dataset import MotionCache, Normalizer
             from .online_eval import online_report
 
-            cache = MotionCache(args.cache or module.cfg.data.cache_dir, module.cfg.data.skeleton)
+            # the run's own skeleton and normalisation, never the folder's (any folder can be scored)
+            cache = MotionCache(args.cache or module.cfg.data.cache_dir, module.cfg.data.skeleton,
+                                offsets=module.offsets, normalizer=Normalizer(module.mean, module.std))
             report = online_report(module, cache, args.split, args.method, NoiseMode(args.noise),
                                    latency_frames=args.latency_frames, threads=args.threads or 1,
-                                   max_takes=args.max_takes, progress=True)
+                                   max_takes=args.max_takes, progress=True, backend=args.backend)
     except _faults() as err:
         return _fail(err)
     text = report.to_markdown()
@@ -285,7 +292,9 @@ def register(commands: argparse._SubParsersAction) -> None:
 
     stream = commands.add_parser("stream", help="online reconstruction measured on a split (accuracy, hand loss, latency) "
                                  "or replayed from a tracking file (--input)")
-    _add_model(stream)
+    _add_model(stream, required=False)
+    stream.add_argument("--backend", default="auto", choices=["auto", "eager", "onnxruntime"],
+                        help="what runs the networks live (default auto: ONNX Runtime where installed, else PyTorch)")
     stream.add_argument("--input", help="replay this tracking file (.csv, .json, .npz) frame by frame as a live stream")
     stream.add_argument("--convention", default="amass", choices=["amass", "unity"], help="coordinates of --input")
     stream.add_argument("--calibration", help="JSON of per-tracker rotation/offset fixes for --input")

@@ -41,7 +41,8 @@ import torch
 
 from ..diffusion import SamplerConfig, composite_sample
 from ..geometry import MOTION_DIM, TRACKERS, Joint, rest_positions
-from ..training.module import _x0_denoiser
+from ..training.module import _x0_denoiser, window_generators
+from .backends import Backend, ort_denoisers, resolve
 from .device import NUM_TRACKERS, Calibration, Convention, standing_rotation, to_model_world
 from .model import default_method, pose_from_rot6d
 from .tracking_io import MAX_POSITION_M, MAX_QUATERNION_NORM, MIN_QUATERNION_NORM, hold_last_valid, sparse_from_trackers
@@ -64,23 +65,30 @@ class NoiseMode(str, Enum):
 # --- Predictors ------------------------------------------------------------------------
 
 
-def module_sampler(module, name: str) -> tuple[dict[str, Callable], SamplerConfig]:
-    """The denoisers and sampler settings ``MotionModule.predictor(name)`` runs (diffusion only)."""
+def module_sampler(module, name: str, backend: Backend | str = Backend.eager) -> tuple[dict[str, Callable], SamplerConfig]:
+    """The denoisers and sampler settings ``MotionModule.predictor(name)`` runs (diffusion
+    only), the networks run by ``backend`` (``apps.backends``)."""
     keys, sampler = module.sampling_plan(name)
+    if resolve(backend) is Backend.onnxruntime:
+        return ort_denoisers(module, keys), sampler
     return {k: _x0_denoiser(module.networks[v]) for k, v in keys.items()}, sampler
 
 
-def sampler_predictor(module, name: str, noise: NoiseMode = NoiseMode.fixed, seed: int | None = None) -> Predictor:
-    """(B, N, 54) -> real 6D (B, N, 132) for method ``name``, with ``noise``'s seeding."""
-    if not module.is_diffusion or NoiseMode(noise) is NoiseMode.per_window:
+def sampler_predictor(module, name: str, noise: NoiseMode = NoiseMode.fixed, seed: int | None = None,
+                      backend: Backend | str = Backend.eager) -> Predictor:
+    """(B, N, 54) -> real 6D (B, N, 132) for method ``name``, with ``noise``'s seeding, the
+    networks run by ``backend``."""
+    eager = resolve(backend) is Backend.eager
+    if not module.is_diffusion or (NoiseMode(noise) is NoiseMode.per_window and eager):
         return module.predictor(name, seed=seed)
-    denoisers, sampler = module_sampler(module, name)
+    denoisers, sampler = module_sampler(module, name, backend)
     seed = module.cfg.eval.seed if seed is None else seed
+    per_window = NoiseMode(noise) is NoiseMode.per_window
 
     def predict(sparse: torch.Tensor) -> torch.Tensor:
         with torch.inference_mode():
             sparse = sparse.to(module.device)
-            generators = fixed_generators(sparse.shape[0], seed)
+            generators = window_generators(sparse, seed) if per_window else fixed_generators(sparse.shape[0], seed)
             x0 = composite_sample(denoisers, sparse, module.schedule, sampler, generators, motion_dim=MOTION_DIM,
                                   upper_mask=module.upper_mask)
         return x0 * module.std + module.mean  # outside inference mode: a normal tensor
@@ -229,15 +237,18 @@ class StreamingReconstructor:
     lost sample (held). ``calibration`` as in ``tracking_io``. ``time`` (seconds, optional):
     a stamp that does not advance returns the previous pose; one after a gap is used at
     once, with zero velocities (nothing is filled in, so no push ever runs the model twice).
+    ``backend``: what runs the networks (``apps.backends``: eager PyTorch, or ONNX Runtime,
+    ~2.5x faster on one small window; ``auto`` picks ONNX Runtime where it is installed).
     ``had_lightning.Stream`` is this class.
     """
 
     def __init__(self, module, method: str | None = None, noise: NoiseMode = NoiseMode.fixed,
                  convention: Convention = Convention.amass, calibration: Calibration | None = None,
-                 fps: float = 60.0):
+                 fps: float = 60.0, backend: Backend | str = Backend.eager):
         self.method = method or default_method(module)
         self.window = int(module.cfg.data.window)
-        self.predictor = sampler_predictor(module.eval(), self.method, noise)
+        self.backend = resolve(backend) if module.is_diffusion else Backend.eager
+        self.predictor = sampler_predictor(module.eval(), self.method, noise, backend=self.backend)
         self.offsets = module.offsets.detach().double().cpu()
         self.convention = Convention(convention)
         self.calibration = calibration

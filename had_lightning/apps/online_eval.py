@@ -198,9 +198,10 @@ class OnlineReport:
 
 def online_report(module, cache, split: str = "test", method: str | None = None, noise: NoiseMode = NoiseMode.fixed,
                   latency_frames: int = 600, threads: int = 1, max_takes: int = 0, batch_size: int = 64,
-                  loss_seconds: float = 1.0, progress: bool = False) -> OnlineReport:
+                  loss_seconds: float = 1.0, progress: bool = False, backend: str = "eager") -> OnlineReport:
     """Everything ``python -m had_lightning stream`` measures (see :class:`OnlineReport`);
-    ``progress``: a bar of the takes streamed on stderr."""
+    ``progress``: a bar of the takes streamed on stderr. ``backend`` runs the latency
+    stream's networks (``apps.backends``); the accuracy is PyTorch's (the backends agree to ~1e-6)."""
 
     method = method or default_method(module)
     window = int(module.cfg.data.window)
@@ -228,7 +229,8 @@ def online_report(module, cache, split: str = "test", method: str | None = None,
     except ValueError as err:
         report.notes.append(f"\nno loss test: {err}")
     if latency_frames:
-        streamer = StreamingReconstructor(module, method, noise)
+        streamer = StreamingReconstructor(module, method, noise, backend=backend)
+        report.notes.append(f"\nlatency backend: {streamer.backend.value}")
         take = takes[0]
         report.latency = measure_latency(streamer, take.positions, matrix_to_quaternion(take.rotations),
                                          frames=latency_frames, threads=threads)

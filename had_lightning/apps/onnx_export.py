@@ -201,6 +201,15 @@ def _export(model: nn.Module, args: tuple[Tensor, ...], path: Path, inputs: list
         quiet.setLevel(level)
 
 
+def export_denoiser(net: nn.Module, frames: int, path: str | Path) -> Path:
+    """``net``'s x0 estimate as ``path``: (x_t (B, N, 132), t (B,) int64, cond (B, N, 54)) -> (B, N, 132)."""
+    path = Path(path)
+    example = (torch.randn(2, frames, MOTION_DIM), torch.tensor([10, 500]), torch.randn(2, frames, SPARSE_DIM))
+    _export(X0Denoiser(net).eval(), example, path, ["x_t", "t", "cond"],
+            {"x_t": {0: "batch"}, "t": {0: "batch"}, "cond": {0: "batch"}})
+    return path
+
+
 def _ort_diff(path: Path, model: nn.Module, feeds: dict[str, Tensor]) -> float:
     import onnxruntime as ort
 
@@ -250,11 +259,8 @@ def export(module, out_dir: str | Path, method: str | None = None, check: bool =
 
     files = {}
     for name, net in module.networks.items():
-        path = out / f"{name}_denoiser.onnx"
+        path = export_denoiser(net, n, out / f"{name}_denoiser.onnx")
         model = X0Denoiser(net).eval()
-        example = (torch.randn(2, n, MOTION_DIM), torch.tensor([10, 500]), torch.randn(2, n, SPARSE_DIM))
-        _export(model, example, path, ["x_t", "t", "cond"],
-                {"x_t": {0: "batch"}, "t": {0: "batch"}, "cond": {0: "batch"}})
         report.files.append(path)
         files[{"han_ap": "ap", "han_sp": "sp"}.get(name, "single")] = path.name
         if check:

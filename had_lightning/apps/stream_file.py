@@ -94,7 +94,7 @@ def _held_spans(held: np.ndarray, time: np.ndarray) -> list[HeldSpan]:
 
 def stream_file(module, path: str | Path, method: str | None = None, noise: NoiseMode = NoiseMode.fixed,
                 convention: Convention | str = Convention.amass, calibration: str | Path | None = None,
-                progress: bool = False) -> FileStreamReport:
+                progress: bool = False, backend: str = "eager") -> FileStreamReport:
     """Replay ``path`` through a :class:`online.StreamingReconstructor` (module doc)."""
     raw = read_tracking(path)
     if raw.num_frames == 0:
@@ -104,7 +104,7 @@ def stream_file(module, path: str | Path, method: str | None = None, noise: Nois
         raise TrackingError(raw.source, f"frame {bad}: the time stamp is not a number")
     check_plausible(raw.time, raw.positions, raw.quaternions, raw.source)
     fix = load_calibration(calibration) if calibration else None
-    streamer = StreamingReconstructor(module, method, noise, Convention(convention), fix, fps=TARGET_FPS)
+    streamer = StreamingReconstructor(module, method, noise, Convention(convention), fix, fps=TARGET_FPS, backend=backend)
     calls = {"n": 0}
     predictor = streamer.predictor
 

@@ -6,9 +6,9 @@ time-mixing layers fix N) and keeps its last pose. Backends run the same network
 
 - ``eager``: PyTorch, fp32, as ``MotionModule.predictor`` runs them;
 - ``compiled``: ``torch.compile`` of each network (inductor fuses the element-wise work);
-- ``onnxruntime``: each network's x0 denoiser exported to ONNX (``apps.onnx_export``),
-  run by onnxruntime on one thread, with the same composite sampler loop in Python
-  calling it (the sampler's own cost is a few element-wise ops per step).
+- ``onnxruntime``: each network's x0 denoiser exported to ONNX and run by onnxruntime on
+  one thread (``apps.backends``, what ``stream --backend onnxruntime`` runs), with the same
+  composite sampler loop in Python calling it (a few element-wise ops per step).
 
 The accuracy of each point (online MPJPE, jitter, hand error) is the causal
 reconstructor's, measured apart (``online_accuracy``): the backends give the same numbers
@@ -17,10 +17,8 @@ to ~1e-6, so accuracy depends on (N, R) only.
 
 from __future__ import annotations
 
-import tempfile
 from dataclasses import asdict, dataclass, replace
 from enum import Enum
-from pathlib import Path
 from typing import Callable
 
 import torch
@@ -52,41 +50,18 @@ class LatencyPoint:
     gflops: float  # achieved: gflop_per_frame / p50
 
 
-def _ort_denoiser(net: torch.nn.Module, window: int, folder: Path) -> Callable:
-    """``net``'s x0 estimate through onnxruntime (one thread): (x_t, t, cond) -> x0 (B, N, 132)."""
-    import onnxruntime as ort
-
-    from ..apps.onnx_export import X0Denoiser, _export
-
-    path = folder / "denoiser.onnx"
-    example = (torch.zeros(1, window, MOTION_DIM), torch.zeros(1, dtype=torch.long), torch.zeros(1, window, 54))
-    _export(X0Denoiser(net).eval(), example, path, ["x_t", "t", "cond"], {"x_t": {0: "batch"}, "t": {0: "batch"},
-                                                                          "cond": {0: "batch"}})
-    options = ort.SessionOptions()
-    options.intra_op_num_threads = 1
-    options.inter_op_num_threads = 1
-    session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
-
-    def call(x_t, t, cond):
-        out = session.run(None, {"x_t": x_t.numpy(), "t": t.numpy(), "cond": cond.numpy()})[0]
-        return torch.from_numpy(out)
-    return call
-
-
-def frame_predictor(module: MotionModule, method: str, steps: int, backend: Backend | str,
-                    folder: Path) -> Callable[[torch.Tensor], torch.Tensor]:
+def frame_predictor(module: MotionModule, method: str, steps: int, backend: Backend | str
+                    ) -> Callable[[torch.Tensor], torch.Tensor]:
     """window (N, 54), newest frame last -> the newest frame's pose (132,) in real 6D."""
     backend = Backend(backend)
     sampler = replace(module.cfg.sampler, steps=steps)
     if backend is not Backend.onnxruntime:
         predict = module.predictor(method, sampler=sampler, compiled=backend is Backend.compiled)
         return lambda window: predict(window[None])[0, -1]
+    from ..apps.backends import ort_denoisers
+
     keys, plan = module.sampling_plan(method, sampler)
-    denoisers = {}
-    for key, name in keys.items():
-        sub = folder / name
-        sub.mkdir(parents=True, exist_ok=True)
-        denoisers[key] = _ort_denoiser(module.networks[name], module.cfg.data.window, sub)
+    denoisers = ort_denoisers(module, keys)
 
     def predict_ort(window: torch.Tensor) -> torch.Tensor:
         with torch.inference_mode():
@@ -104,8 +79,8 @@ def latency_point(module: MotionModule, method: str, steps: int, backend: Backen
     module.eval()
     n = module.cfg.data.window
     stream = random_sparse(1, n + frames + 1, seed=1)[0]  # (N + frames + 1, 54)
-    with torch_threads(1), tempfile.TemporaryDirectory() as tmp:
-        step = frame_predictor(module, method, steps, backend, Path(tmp))
+    with torch_threads(1):
+        step = frame_predictor(module, method, steps, backend)
         position = iter(range(n, n + frames + 2))
 
         def next_frame() -> None:
@@ -113,7 +88,7 @@ def latency_point(module: MotionModule, method: str, steps: int, backend: Backen
             step(stream[end - n:end])
 
         timing = repeated(next_frame, frames, warmup=1)
-        eager = frame_predictor(module, method, steps, Backend.eager, Path(tmp))
+        eager = frame_predictor(module, method, steps, Backend.eager)
         flops = count_flops(lambda: eager(stream[:n]))
     _, plan = module.sampling_plan(method, replace(module.cfg.sampler, steps=steps))
     p50 = timing.percentile(50)

@@ -1,0 +1,76 @@
+"""``ship``: a trained run folder -> a small, portable folder under ``pretrained/`` to commit.
+
+What a shipped run holds: ``checkpoints/best.ckpt`` with the weights, buffers and
+hyper-parameters only (no optimiser state: a shipped run is for ``test``/``stream``/
+``reconstruct``, not for resuming), its config in the portable form (``config.yaml`` and
+the checkpoint's hyper-parameters alike: paths relative to the project or ``${mocap:}``),
+the run's validation history, and ``DATA.md``: which data it saw and the licence terms
+that come with it (CMU's acknowledgement; Bandai-Namco's CC BY-NC 4.0, non-commercial,
+when bandai2 was among its training takes). ``sampler.*``/``eval.*`` may be set on the way
+(an evaluation setting, e.g. the online run's R): recorded in DATA.md.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import torch
+
+from ..config import ConfigError, from_container, portable, to_container, to_yaml
+from .run import find_checkpoint, read_checkpoint, with_eval_overrides
+
+CMU_CREDIT = ("The data used in this project was obtained from mocap.cs.cmu.edu. "
+              "The database was created with funding from NSF EIA-0196217.")
+BANDAI_TERM = ("Trained on Bandai-Namco-Research-Motiondataset-2 (Bandai Namco Research Inc., CC BY-NC 4.0): "
+               "these weights are for research and other non-commercial use only. Cite Kobayashi et al., "
+               "*Motion Capture Dataset for Practical Use of AI-based Motion Editing and Stylization*, "
+               "arXiv:2306.08861, 2023.")
+
+
+def _sources_seen(cfg, run_dir: Path) -> set[str]:
+    """The sources ("cmu", "bandai2", ...) of the run's training takes, from its cache's manifest
+    when it is here, else from its config's sources and split names."""
+    manifest = Path(cfg.data.cache_dir) / "manifest.json"
+    if manifest.exists():
+        takes = json.loads(manifest.read_text()).get("takes", [])
+        return {t["take"].split("/", 1)[0] for t in takes if t.get("split") == "train" and t.get("file")}
+    text = " ".join(cfg.data.sources) + " " + Path(cfg.data.split).name
+    return {name for name in ("cmu", "bandai2") if name in text} or {"cmu"}
+
+
+def data_note(cfg, sources: set[str], overrides: list[str]) -> str:
+    lines = ["# The data this run saw, and its terms", "",
+             f"- split: `{portable(cfg.data.split)}`; sources: {', '.join(f'`{portable(s)}`' for s in cfg.data.sources)}",
+             f"- training takes from: {', '.join(sorted(sources))}", ""]
+    if "cmu" in sources:
+        lines += [f"> {CMU_CREDIT}", ""]
+    if "bandai2" in sources:
+        lines += [f"**Non-commercial.** {BANDAI_TERM}", ""]
+    if overrides:
+        lines += ["Evaluation settings changed when shipped (no retraining): " + ", ".join(f"`{o}`" for o in overrides), ""]
+    return "\n".join(lines)
+
+
+def ship(run: str | Path, out: str | Path, overrides: list[str] = (), force: bool = False) -> Path:
+    """Copy ``run``'s best checkpoint and tables into ``out`` as described above; returns ``out``."""
+    run, out = Path(run), Path(out)
+    ckpt = find_checkpoint(run)
+    if out.exists() and any(out.iterdir()) and not force:
+        raise ConfigError(f"config error: {out} is not empty (pass --force to replace what is there)")
+    raw = read_checkpoint(ckpt)
+    cfg = from_container(raw["hyper_parameters"]["config"])
+    cfg = with_eval_overrides(cfg, list(overrides)) if overrides else cfg
+    sources = _sources_seen(cfg, run)
+    cfg.run_dir = str(out.resolve())
+    slim = {key: raw[key] for key in ("state_dict", "pytorch-lightning_version", "epoch", "global_step") if key in raw}
+    slim["hyper_parameters"] = {"config": to_container(cfg)}
+    (out / "checkpoints").mkdir(parents=True, exist_ok=True)
+    torch.save(slim, out / "checkpoints" / "best.ckpt")
+    (out / "config.yaml").write_text(to_yaml(cfg))
+    for name in ("val_history.jsonl", "val_metrics.md", "training_curve.png"):
+        if (run / name).exists():
+            shutil.copyfile(run / name, out / name)
+    (out / "DATA.md").write_text(data_note(cfg, sources, list(overrides)))
+    return out

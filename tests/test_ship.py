@@ -1,0 +1,61 @@
+"""``ship``: a run folder -> a committed pretrained/ folder (no optimiser state, portable
+paths, the data's licence terms)."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import torch
+
+from had_lightning.cli import main as cli_main
+from had_lightning.training.run import load_module, read_checkpoint
+
+REPO = Path(__file__).resolve().parents[1]
+SHIPPED = REPO / "pretrained" / "had_default"
+
+
+def _fake_run(tmp_path: Path, split: str | None = None) -> Path:
+    """A run folder holding the shipped checkpoint plus an optimiser state (as fit writes it)."""
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)
+    ckpt = torch.load(SHIPPED / "checkpoints" / "best.ckpt", map_location="cpu", weights_only=True)
+    ckpt["optimizer_states"] = [{"state": {0: {"exp_avg": torch.zeros(10)}}}]
+    if split:
+        ckpt["hyper_parameters"]["config"]["data"]["split"] = split
+        ckpt["hyper_parameters"]["config"]["data"]["cache_dir"] = str(tmp_path / "no_cache_here")
+    torch.save(ckpt, run / "checkpoints" / "last.ckpt")
+    shutil.copyfile(SHIPPED / "val_history.jsonl", run / "val_history.jsonl")
+    return run
+
+
+def test_ship_strips_the_optimiser_and_stores_portable_paths(tmp_path, capsys):
+    run = _fake_run(tmp_path)
+    out = tmp_path / "shipped"
+    assert cli_main(["ship", "--run", str(run), "--out", str(out), "sampler.steps=4"]) == 0
+    ckpt = read_checkpoint(out / "checkpoints" / "best.ckpt")
+    assert "optimizer_states" not in ckpt
+    config = ckpt["hyper_parameters"]["config"]
+    assert config["sampler"]["steps"] == 4
+    assert config["data"]["split"] == "configs/data/splits/bundled.yaml"  # relative to the project
+    assert all(s.startswith("${mocap:}") for s in config["data"]["sources"])
+    assert "/work/" not in (out / "config.yaml").read_text()
+    note = (out / "DATA.md").read_text()
+    assert "mocap.cs.cmu.edu" in note and "CC BY-NC" not in note and "sampler.steps=4" in note
+    module = load_module(out / "checkpoints" / "best.ckpt")
+    original = load_module(SHIPPED / "checkpoints" / "best.ckpt")
+    assert all(torch.equal(a, b) for a, b in zip(module.state_dict().values(), original.state_dict().values()))
+    # not over a folder that holds something, unless forced; only evaluation keys on the way
+    assert cli_main(["ship", "--run", str(run), "--out", str(out)]) == 2
+    assert cli_main(["ship", "--run", str(run), "--out", str(tmp_path / "x"), "han.latent_dim=8"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 2 and all(line.startswith("error: ") for line in err)
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_run_that_saw_bandai2_ships_with_the_non_commercial_term(tmp_path):
+    run = _fake_run(tmp_path, split=str(REPO / "configs" / "data" / "splits" / "cmu_bandai2.yaml"))
+    out = tmp_path / "shipped"
+    assert cli_main(["ship", "--run", str(run), "--out", str(out)]) == 0
+    note = (out / "DATA.md").read_text()
+    assert "CC BY-NC 4.0" in note and "non-commercial" in note and "arXiv:2306.08861" in note
