@@ -121,7 +121,7 @@ def _fit(args: argparse.Namespace) -> int:
 
     try:
         fit(cfg)
-    except (ConfigError, FileNotFoundError) as err:
+    except (ConfigError, FileNotFoundError, ValueError) as err:  # ValueError: the data's one-line faults
         print(f"error: {err}", file=sys.stderr)
         return 2
     return 0

@@ -26,6 +26,7 @@ from .data.datamodule import REPO_ROOT, DataConfig
 from .paths import MOCAP_MARK, PATH_KEYS, PROJECT_FOLDERS, absolute, localize, map_paths, mocap_root, portable  # noqa: F401
 from .diffusion import SamplerConfig, ScheduleConfig
 from .models import AGRoLConfig, AvatarPoserConfig, HANConfig
+from .data.units import UNIT_CHOICES
 from .training.losses import DiffusionLoss
 
 EXPERIMENT_DIR = REPO_ROOT / "configs" / "experiment"
@@ -178,6 +179,14 @@ PRECISIONS = ("32-true", "bf16-mixed", "16-mixed", "64-true", "bf16-true", "16-t
 ACCELERATORS = ("cpu", "gpu", "cuda", "mps", "auto")
 
 
+def _logger_installed(kind: LoggerKind | str) -> bool:
+    """The package a logger kind needs is importable (csv needs nothing beyond Lightning)."""
+    import importlib.util
+
+    package = {"csv": None, "tensorboard": "tensorboard", "wandb": "wandb"}[LoggerKind(kind).value]
+    return package is None or importlib.util.find_spec(package) is not None
+
+
 def validate(cfg: ExperimentConfig) -> ExperimentConfig:
     """``cfg`` if every value is in range, else ConfigError naming the first key that is not."""
     t, d, e, o = cfg.train, cfg.data, cfg.eval, cfg.train.optim
@@ -194,6 +203,10 @@ def validate(cfg: ExperimentConfig) -> ExperimentConfig:
          f"{d.samples_per_epoch} is fewer than one batch (data.batch_size={d.batch_size})"),
         ("data.window", d.window >= 2, f"{d.window} (need >= 2 frames)"),
         ("data.num_workers", d.num_workers >= 0, f"{d.num_workers} (need >= 0)"),
+        ("data.unit", d.unit in UNIT_CHOICES, f"{d.unit!r} is not a length unit (one of {', '.join(UNIT_CHOICES)})"),
+        ("logger.kinds", all(_logger_installed(k) for k in cfg.logger.kinds),
+         "; ".join(f"{LoggerKind(k).value} needs pip install 'had_lightning[{LoggerKind(k).value}]'"
+                   for k in cfg.logger.kinds if not _logger_installed(k))),
         ("eval.every_n_epochs", e.every_n_epochs >= 1, f"{e.every_n_epochs} (need >= 1)"),
         ("eval.batch_windows", e.batch_windows >= 1, f"{e.batch_windows} (need >= 1)"),
         ("eval.max_sequences", e.max_sequences >= 0, f"{e.max_sequences} (need >= 0; 0: all)"),

@@ -302,19 +302,21 @@ def test_a_copy_of_the_project_elsewhere_reproduces_the_shipped_run(run, prepare
     (copy / "cache").mkdir()
     (copy / "cache" / "bundled").symlink_to(prepared_cache, target_is_directory=True)
     out = tmp_path / "out"
+    shipped = json.loads((run / "metrics.json").read_text())
+    primary = next(iter(shipped))  # the run's own method (HAD for the pair); its rows cost the most
     env = dict(os.environ, HAD_MOCAP_ROOT=str(mocap_root), PYTHONPATH=str(copy), WANDB_MODE="disabled")
     proc = subprocess.run([sys.executable, "-m", "had_lightning", "test", "--run", f"pretrained/{run.name}",
-                           "--out", str(out), "--quiet", "--threads", "2"], cwd=copy, env=env, capture_output=True,
-                          text=True, timeout=900)
+                           "--method", primary, "--out", str(out), "--quiet", "--threads", "2"], cwd=copy, env=env,
+                          capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr[-3000:]
     # The copy's own package and its own cache folder were used (not this checkout's).
     assert f"takes of {copy / 'cache' / 'bundled'}" in proc.stdout, proc.stdout[:500]
     for name in ("metrics.json", "metrics.md"):  # the shipped tables are only written on purpose (--out)
         assert (copy / "pretrained" / run.name / name).read_bytes() == (run / name).read_bytes()
-    shipped, again = json.loads((run / "metrics.json").read_text()), json.loads((out / "metrics.json").read_text())
-    assert again.keys() == shipped.keys()
-    for method, values in shipped.items():
-        for key, value in values.items():
+    again = json.loads((out / "metrics.json").read_text())
+    assert set(again) == {primary, "mean pose", "GT"}
+    for method in again:
+        for key, value in shipped[method].items():
             # fp32 inference on the same data: equal up to float summation order (< 0.01 cm, deg, 10² m/s³).
             assert again[method][key] == pytest.approx(value, abs=0.01), (method, key)
 

@@ -239,12 +239,11 @@ def _stream(args: argparse.Namespace) -> int:
             report = stream_file(module, args.input, args.method, NoiseMode(args.noise), args.convention,
                                  args.calibration, progress=True, backend=args.backend)
         else:
-            from ..data.dataset import MotionCache, Normalizer
+            from ..training.run import run_cache
             from .online_eval import online_report
 
             # the run's own skeleton and normalisation, never the folder's (any folder can be scored)
-            cache = MotionCache(args.cache or module.cfg.data.cache_dir, module.cfg.data.skeleton,
-                                offsets=module.offsets, normalizer=Normalizer(module.mean, module.std))
+            cache = run_cache(module, args.cache or module.cfg.data.cache_dir)
             report = online_report(module, cache, args.split, args.method, NoiseMode(args.noise),
                                    latency_frames=args.latency_frames, threads=args.threads or 1,
                                    max_takes=args.max_takes, progress=True, backend=args.backend)

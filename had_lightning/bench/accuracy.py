@@ -18,20 +18,21 @@ from ..evaluation import evaluate
 KEYS = ("mpjpe", "lower_pe", "jitter", "mpjre", "mpjve")
 
 
-def precision_effect(checkpoint: str | Path, cache_dir: str | Path, split: str = "val",
+def precision_effect(checkpoint: str | Path, cache_dir: str | Path | None, split: str = "val",
                      methods: tuple[str, ...] = ("had", "han_sp"), max_sequences: int = 0) -> dict:
     """{"checkpoint", "epoch", "split", "takes", "<method>": {"fp32": {...}, "bf16": {...},
     "bf16_all": {...}, "delta": bf16 - fp32, "delta_all": bf16_all - fp32}}; {"skipped": reason}
     when the checkpoint or the cache is missing."""
-    from ..training.run import load_module
+    from ..training.run import load_module, run_cache
 
-    checkpoint, cache_dir = Path(checkpoint), Path(cache_dir)
+    checkpoint = Path(checkpoint)
     if not checkpoint.exists():
         return {"skipped": f"no checkpoint at {checkpoint}"}
+    module = load_module(checkpoint).eval()
+    cache_dir = Path(cache_dir or module.cfg.data.cache_dir)  # default: the run's own data
     if not (cache_dir / "manifest.json").exists():
         return {"skipped": f"no prepared cache at {cache_dir}"}
-    module = load_module(checkpoint).eval()
-    cache = MotionCache(cache_dir, module.cfg.data.skeleton)
+    cache = run_cache(module, cache_dir)  # the run's own skeleton and normalisation
     sequences = cache.split_features(split)
     if max_sequences:
         sequences = sequences[:max_sequences]

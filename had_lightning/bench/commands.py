@@ -23,9 +23,9 @@ def register(subparsers) -> None:
                        help="skip the compiled-training steps/s study (~1 min of compiling per method)")
     bench.add_argument("--size", action="append", choices=("default", "paper", "tiny"),
                        help="network sizes, first one leads (repeatable; default: default, paper)")
-    bench.add_argument("--checkpoint", help="trained HAD checkpoint for the bf16 metric check "
-                       "(default: runs/had/checkpoints/best.ckpt)")
-    bench.add_argument("--cache", help="prepared data for the metric check and the data loader (default: cache/bundled)")
+    bench.add_argument("--checkpoint", help="trained HAD checkpoint for the bf16 check and the operating points' "
+                       "accuracy (default: pretrained/had_default/checkpoints/best.ckpt)")
+    bench.add_argument("--cache", help="prepared data for those checks and the data loader (default: the run's own)")
     bench.add_argument("--compile", action="store_true", help="add the torch.compile study (cold cache, ~3 min more)")
     bench.add_argument("--no-training", action="store_true", help="skip the training measurements")
     bench.set_defaults(func=_bench)

@@ -32,19 +32,19 @@ class OperatingPoint:
     val_jitter: float | None  # 10² m/s³
 
 
-def _val_metrics(checkpoint: str | Path | None, cache: str | Path, method: str, steps: int | None,
+def _val_metrics(checkpoint: str | Path | None, cache: str | Path | None, method: str, steps: int | None,
                  max_sequences: int) -> dict[str, float] | None:
     """MPJPE and jitter of ``method`` at ``steps`` on the val split, or None without a checkpoint."""
-    if not checkpoint or not Path(checkpoint).exists() or not (Path(cache) / "manifest.json").exists():
+    if not checkpoint or not Path(checkpoint).exists():
         return None
-    from ..data.dataset import MotionCache, Normalizer
     from ..evaluation import evaluate
-    from ..training.run import load_module
+    from ..training.run import load_module, run_cache
 
     module = load_module(checkpoint).eval()
-    # the run's own skeleton and normalisation, never the folder's
-    sequences = MotionCache(cache, module.cfg.data.skeleton, offsets=module.offsets,
-                            normalizer=Normalizer(module.mean, module.std)).split_features("val")
+    cache = cache or module.cfg.data.cache_dir  # default: the run's own data
+    if not (Path(cache) / "manifest.json").exists():
+        return None
+    sequences = run_cache(module, cache).split_features("val")  # the run's own skeleton and normalisation
     sequences = sequences[:max_sequences] if max_sequences else sequences
     sampler = module.cfg.sampler if steps is None else replace(module.cfg.sampler, steps=steps)
     with torch.inference_mode():
@@ -54,7 +54,7 @@ def _val_metrics(checkpoint: str | Path | None, cache: str | Path, method: str, 
 
 
 def operating_points(cfg: ExperimentConfig, steps: tuple[int, ...], batch: int, rounds: int, fast: str,
-                     had_checkpoint: str | Path | None, agrol_checkpoint: str | Path | None, cache: str | Path,
+                     had_checkpoint: str | Path | None, agrol_checkpoint: str | Path | None, cache: str | Path | None,
                      max_sequences: int = 0) -> list[dict]:
     """HAD at each of ``steps`` and AGRoL, as OperatingPoint dicts (AGRoL last)."""
     modules = build_modules(cfg)

@@ -46,8 +46,10 @@ class BenchOptions:
     han_sizes: bool = True  # HAD at smaller HANs against AGRoL
     kernels: bool = True
     profile: bool = True  # matmul share of HAD's and AGRoL's time
-    checkpoint: str = str(REPO_ROOT / "runs" / "had" / "checkpoints" / "best.ckpt")
-    cache: str = str(REPO_ROOT / "cache" / "bundled")
+    # The trained HAD of the accuracy checks (bf16 effect, operating points): the shipped one,
+    # on its own data (cache None: the run's own cache_dir; the data loader study reads it too).
+    checkpoint: str = str(REPO_ROOT / "pretrained" / "had_default" / "checkpoints" / "best.ckpt")
+    cache: str | None = None
     accuracy: bool = True
     accuracy_takes: int = 0  # 0: every val take
 
@@ -157,7 +159,8 @@ def _run(options: BenchOptions, command: str) -> dict:
         tcfg = size_config(options.training_size)
         if options.training_size == "tiny":
             tcfg = replace(tcfg, data=replace(tcfg.data, batch_size=8))
-        result["training"] = asdict(training_cost(tcfg, options.training_steps, options.training_rounds, options.cache))
+        result["training"] = asdict(training_cost(tcfg, options.training_steps, options.training_rounds,
+                                                  options.cache or tcfg.data.cache_dir))
     if options.throughput_steps:
         _log(f"training steps/s, eager against train.compile: {', '.join(options.throughput_methods)}")
         tcfg = size_config(options.training_size)

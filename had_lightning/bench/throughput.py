@@ -19,7 +19,7 @@ import torch
 
 from ..config import ExperimentConfig, Method, to_container
 from ..training.module import MotionModule
-from .training import synthetic_batch
+from .training import plain_step, synthetic_batch
 
 #: The methods whose training is timed, in table order.
 TRAINED = (Method.had, Method.agrol, Method.agrol_mlp, Method.avatarposer)
@@ -37,27 +37,6 @@ class Throughput:
     loss_rel_diff: float  # |compiled - eager| / eager at that step
 
 
-def _trainer_step(module: MotionModule, cfg: ExperimentConfig, batch: dict[str, torch.Tensor]):
-    """One training step of ``module`` as ``fit`` takes it (minus Lightning's bookkeeping)."""
-    optimizer = module.configure_optimizers()
-    optimizer = optimizer["optimizer"] if isinstance(optimizer, dict) else optimizer
-    bf16 = str(cfg.train.precision).startswith("bf16")
-    losses_of = module._diffusion_losses if module.is_diffusion else module._regression_losses
-    clip = cfg.train.optim.grad_clip
-
-    def step() -> float:
-        with torch.autocast("cpu", torch.bfloat16, enabled=bf16):
-            total = torch.stack(list(losses_of(batch).values())).sum()
-        optimizer.zero_grad(set_to_none=True)
-        total.backward()
-        if clip:
-            module.configure_gradient_clipping(optimizer, clip, "norm")
-        optimizer.step()
-        return float(total.detach())
-
-    return step
-
-
 def method_throughput(cfg: ExperimentConfig, method: Method, steps: int, seed: int = 0) -> Throughput:
     """Eager against compiled training of ``method`` at ``cfg``'s sizes, ``steps`` each."""
     cfg = replace(cfg, method=method)
@@ -66,7 +45,7 @@ def method_throughput(cfg: ExperimentConfig, method: Method, steps: int, seed: i
     compiled = MotionModule(to_container(replace(cfg, train=replace(cfg.train, compile=True)))).train()
     compiled.load_state_dict(copy.deepcopy(eager.state_dict()))
     batch = synthetic_batch(cfg.data.batch_size, cfg.data.window, seed)
-    run_eager, run_compiled = _trainer_step(eager, cfg, batch), _trainer_step(compiled, cfg, batch)
+    run_eager, run_compiled = plain_step(eager, cfg, batch), plain_step(compiled, cfg, batch)
     start = time.perf_counter()
     run_compiled()  # compiles forward and backward
     compile_s = time.perf_counter() - start

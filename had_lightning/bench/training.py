@@ -121,17 +121,17 @@ def lightning_steps(module: MotionModule, loader, cfg: ExperimentConfig) -> list
     return timer.cycles
 
 
-def bare_steps(module: MotionModule, batch: dict[str, torch.Tensor], steps: int, cfg: ExperimentConfig) -> list[float]:
-    """Seconds of each of ``steps`` plain PyTorch steps: the module's losses, backward, clip, Adam."""
-    module.train()
+def plain_step(module: MotionModule, cfg: ExperimentConfig, batch: dict[str, torch.Tensor]):
+    """One plain PyTorch training step of ``module`` as ``fit`` takes it (the module's losses in
+    the config's precision, backward, the module's gradient clip, the optimiser), as a
+    callable returning the loss; the optimiser is made once, here."""
     optimizer = module.configure_optimizers()
     optimizer = optimizer["optimizer"] if isinstance(optimizer, dict) else optimizer
     bf16 = str(cfg.train.precision).startswith("bf16")
     clip = cfg.train.optim.grad_clip
     losses_of = module._diffusion_losses if module.is_diffusion else module._regression_losses
-    out = []
-    for _ in range(steps):
-        start = time.perf_counter()
+
+    def step() -> float:
         with torch.autocast("cpu", torch.bfloat16, enabled=bf16):
             total = torch.stack(list(losses_of(batch).values())).sum()
         optimizer.zero_grad(set_to_none=True)
@@ -139,6 +139,19 @@ def bare_steps(module: MotionModule, batch: dict[str, torch.Tensor], steps: int,
         if clip:
             module.configure_gradient_clipping(optimizer, clip, "norm")
         optimizer.step()
+        return float(total.detach())
+
+    return step
+
+
+def bare_steps(module: MotionModule, batch: dict[str, torch.Tensor], steps: int, cfg: ExperimentConfig) -> list[float]:
+    """Seconds of each of ``steps`` plain PyTorch steps: the module's losses, backward, clip, Adam."""
+    module.train()
+    step = plain_step(module, cfg, batch)
+    out = []
+    for _ in range(steps):
+        start = time.perf_counter()
+        step()
         out.append(time.perf_counter() - start)
     return out
 
