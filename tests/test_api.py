@@ -75,6 +75,6 @@ def test_load_pretrained_names_what_exists():
 
     import had_lightning
 
-    with pytest.raises(FileNotFoundError, match=r"pretrained/: \['had_default'"):
+    with pytest.raises(FileNotFoundError, match=r"pretrained/: \[.*'had_default'"):
         had_lightning.load_pretrained("no_such_model")
     assert np.isclose(float(had_lightning.load_pretrained(REPO / "pretrained" / "had_default").cfg.data.window), 196)

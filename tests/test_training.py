@@ -18,6 +18,7 @@ import torch
 from had_lightning.cli import main as cli_main
 from had_lightning.config import ConfigError, load_config
 from had_lightning.metrics import METRIC_KEYS
+from had_lightning.threads import torch_threads
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -184,10 +185,13 @@ def test_training_lowers_the_loss_and_moves_the_weights(prepared_cache, tmp_path
     assert val_metric(run, "val/had/mpjpe")[-1] == pytest.approx(trained[1], rel=1e-9)
 
 
-def _fit_subprocess(overrides: list[str], kill_at_step: int | None = None) -> subprocess.Popen:
+def _fit_subprocess(overrides: list[str], kill_at_step: int | None = None, threads: int | None = None) -> subprocess.Popen:
     """``fit`` in a new process; with ``kill_at_step``, it SIGKILLs itself (kill -9, no clean-up
-    of any kind) at that step's end, before any checkpoint of that step is written."""
+    of any kind) at that step's end, before any checkpoint of that step is written. ``threads``:
+    its torch threads (kill mode only)."""
     env = dict(os.environ, WANDB_MODE="disabled", WANDB_SILENT="true", PYTHONUNBUFFERED="1")
+    if threads:
+        env["HAD_TEST_THREADS"] = str(threads)
     if kill_at_step is None:
         command = [sys.executable, "-m", "had_lightning", "fit", *overrides]
     else:
@@ -198,8 +202,11 @@ def _fit_subprocess(overrides: list[str], kill_at_step: int | None = None) -> su
 KILLED_FIT = """
 import os, signal, sys
 import lightning as L
+import torch
 from had_lightning.config import load_config
 from had_lightning.training.run import fit
+
+torch.set_num_threads(int(os.environ.get("HAD_TEST_THREADS", torch.get_num_threads())))
 
 class KillAt(L.Callback):
     def on_train_batch_end(self, trainer, *args):
@@ -230,10 +237,12 @@ def _logged_steps(run_dir: Path, key: str = "train/loss_step") -> list[int]:
 def test_resume_after_kill_mid_training_continues_from_the_saved_step(prepared_cache, tmp_path):
     # 2 epochs of 4 steps; last.ckpt at every epoch's end and every 2 steps (2, 4, 6, 8).
     # The process kills itself (SIGKILL) at step 7: the newest last.ckpt is step 6, inside epoch 1.
+    # fp32 on one thread in every process, so that "the same numbers" can be asked bit for bit
+    # (bf16 kernels, or another thread count, round differently from one process to the next).
     args = ["train.max_epochs=2", "data.samples_per_epoch=64", "data.batch_size=16", "eval.every_n_epochs=1",
-            "train.checkpoint_every_n_steps=2"]
+            "train.checkpoint_every_n_steps=2", "train.precision=32-true"]
     killed_dir = tmp_path / "killed"
-    proc = _fit_subprocess(tiny(prepared_cache, killed_dir, *args), kill_at_step=7)
+    proc = _fit_subprocess(tiny(prepared_cache, killed_dir, *args), kill_at_step=7, threads=1)
     out, _ = proc.communicate(timeout=300)
     assert proc.returncode == -signal.SIGKILL, out[-3000:]
     last = killed_dir / "checkpoints" / "last.ckpt"
@@ -244,11 +253,11 @@ def test_resume_after_kill_mid_training_continues_from_the_saved_step(prepared_c
     assert [r["epoch"] for r in map(json.loads, (killed_dir / "val_history.jsonl").read_text().splitlines())] == [0]
 
     first = FirstBatch()
-    resumed = run_fit_with(tiny(prepared_cache, killed_dir, *args), [first])
-    assert first.seen == (1, 6, 2, 1)  # epoch 1, step 6, its third batch, epoch 1's crops
-    assert first.batches == 2  # steps 7 and 8 only
-
-    straight = run_fit(tiny(prepared_cache, tmp_path / "straight", *args))
+    with torch_threads(1):
+        resumed = run_fit_with(tiny(prepared_cache, killed_dir, *args), [first])
+        assert first.seen == (1, 6, 2, 1)  # epoch 1, step 6, its third batch, epoch 1's crops
+        assert first.batches == 2  # steps 7 and 8 only
+        straight = run_fit(tiny(prepared_cache, tmp_path / "straight", *args))
     assert (resumed / "val_history.jsonl").read_text() == (straight / "val_history.jsonl").read_text()
     assert len(set(val_metric(resumed, "val/had/mpjpe"))) == 2  # it learnt: each epoch's validation differs
     ours = torch.load(resumed / "checkpoints" / "last.ckpt", weights_only=True)["state_dict"]
