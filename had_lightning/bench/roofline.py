@@ -50,10 +50,6 @@ def write_roofline(result: dict, path: str | Path) -> Path:
     path = Path(path)
     points = roofline_points(result)
     fig, ax = plt.subplots(figsize=(8, 5), dpi=120)
-    for dtype, peak in result.get("peak_gflops_by_dtype", {}).items():
-        ax.axhline(peak, ls="--", lw=1, color="k" if dtype == "bf16" else "grey")
-        ax.text(ax.get_xlim()[0] if points else 1e-3, peak * 1.08, f"matmul peak {dtype}: {peak:.0f} GFLOP/s",
-                fontsize=8, color="k" if dtype == "bf16" else "grey")
     colors = {"offline": "tab:blue", "one network": "tab:green", "online": "tab:red"}
     for p in points:
         kind = "online" if p["label"].startswith("online") else "one network" if "network call" in p["label"] else "offline"
@@ -65,10 +61,15 @@ def write_roofline(result: dict, path: str | Path) -> Path:
         ax.scatter([], [], marker=marker, color="k", label=method)
     ax.set_xscale("log")
     ax.set_yscale("log")
+    left = min((p["gflop_per_call"] for p in points), default=1e-3)
+    for dtype, peak in result.get("peak_gflops_by_dtype", {}).items():  # the ceilings, labelled at the left
+        ax.axhline(peak, ls="--", lw=1, color="k" if dtype == "bf16" else "grey")
+        ax.text(left, peak * 1.08, f"matmul peak {dtype}: {peak:.0f} GFLOP/s", fontsize=8,
+                color="k" if dtype == "bf16" else "grey")
     ax.set_xlabel("work of one call (GFLOP)")
     ax.set_ylabel("achieved GFLOP/s")
     threads = result.get("machine", {}).get("threads")
-    ax.set_title(f"Achieved FLOP/s against this CPU's matmul peak ({threads} threads offline, 1 online)")
+    ax.set_title(f"Achieved FLOP/s against this CPU's matmul peak (offline: {threads} thread(s); online: 1)", fontsize=10)
     ax.legend(fontsize=7, ncol=2, loc="lower right")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
