@@ -71,7 +71,8 @@ class TrainConfig:
     # L_total = L_coarse + L_final (Eq. 16); False trains on L_final alone (Table 2 "w/o IS").
     intermediate_supervision: bool = True
     # The diffusion networks' x0 loss: AGRoL's per-joint L2 or Eq. (3)'s squared L2
-    # (training/losses.py). Decided by measurement: RESULTS.md "Fidelity switches".
+    # (training/losses.py). Measured (RESULTS.md "Fidelity switches", 512 steps, val): the
+    # squared L2 is worse on both counts (HAD 15.55 cm / jitter 63.6 against 15.25 / 38.1).
     loss: DiffusionLoss = DiffusionLoss.per_joint_l2
     # 16 epochs x 64 steps: the shipped pretrained/had_default. `make fit` on a quiet
     # 2-core machine: see README "Training" for the measured wall time.

@@ -108,15 +108,20 @@ class HANConfig:
     hmr_dim: int = 256
     # Not given in the paper: HMR predicts a correction added to the coarse x̂ (final =
     # coarse + HMR(coarse)), not the motion from scratch: HMR "refines" (Sec. 3.2) and the
-    # coarse x̂ is already supervised (Eq. 16), so HMR starts near a good answer.
+    # coarse x̂ is already supervised (Eq. 16), so HMR starts near a good answer. False:
+    # Eqs. (6)-(11) as written; measured within a seed of the residual (15.13 against 15.25
+    # val MPJPE at 512 steps, RESULTS.md), so the default stays.
     hmr_residual: bool = True
     # The parts HMR refines apart: the paper's torso/arms/legs, or the whole body as one
     # part (to measure what the hierarchy itself buys).
     hmr_partition: HMRPartition = HMRPartition.torso_arms_legs
     # TFP's way back to N frames (see TFPUpsample). time_mlp: the learned dense map over
     # time this project started with; interp_mlp: a fixed linear upsampling then a
-    # per-frame MLP, the other reading of the paper's "MLP". Decided by measurement:
-    # RESULTS.md "Fidelity switches".
+    # per-frame MLP, the other reading of the paper's "MLP". Measured (RESULTS.md "Fidelity
+    # switches", 512 steps, val): interp_mlp makes HAN-SP's coarse output as smooth as the
+    # truth (|Δ³|/|Δ¹| 0.995 against 2.78, truth 1.02) and halves HAD's jitter (38.1 -> 20.1)
+    # at a lower MPJPE (15.25 -> 14.83). The default stays time_mlp until a second seed
+    # confirms it (the shipped runs were trained with it).
     tfp_upsample: TFPUpsample = TFPUpsample.time_mlp
     # Sinusoid only, like AGRoL (see blocks.TimestepEmbedder); True adds MDM's MLP.
     time_mlp: bool = False
