@@ -282,6 +282,29 @@ def apply_overrides(cfg: ExperimentConfig, overrides: list[str]) -> ExperimentCo
         raise ConfigError(_one_line(err)) from None
 
 
+#: Keys whose default changed after runs were stored without them: a stored config that
+#: lacks one meant the value before the change (so an old checkpoint builds the networks and
+#: the training it was made with). key path -> the former default.
+FORMER_DEFAULTS = {
+    ("han", "tfp_upsample"): "time_mlp",  # default interp_mlp since issue 13's measurement
+    ("train", "optim", "clip_per_network"): False,  # runs before issue 13 clipped the pair jointly
+}
+
+
+def _with_former_defaults(data: dict) -> dict:
+    """``data`` with FORMER_DEFAULTS filled in where a stored section lacks the key (a copy)."""
+    import copy
+
+    data = copy.deepcopy(data)
+    for path, value in FORMER_DEFAULTS.items():
+        node = data
+        for name in path[:-1]:
+            node = node.get(name) if isinstance(node, dict) else None
+        if isinstance(node, dict) and path[-1] not in node:
+            node[path[-1]] = value
+    return data
+
+
 def from_container(data: dict) -> ExperimentConfig:
     """A stored plain-dict config (checkpoint, run folder) -> ExperimentConfig, or ConfigError.
 
@@ -290,6 +313,7 @@ def from_container(data: dict) -> ExperimentConfig:
     """
     if not isinstance(data, dict):
         raise ConfigError(f"config error: a stored config is a mapping of keys, not a {type(data).__name__}")
+    data = _with_former_defaults(data)
     try:
         cfg = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(ExperimentConfig), data))
     except OmegaConfBaseException as err:

@@ -89,3 +89,21 @@ def test_coarse_roughness_on_the_shipped_pair(prepared_cache):
     assert set(by) == {"han_sp", "han_ap"}
     assert by["han_sp"].truth == by["han_ap"].truth
     assert by["han_ap"].coarse > by["han_sp"].coarse > by["han_sp"].truth
+
+
+def test_a_config_stored_before_a_default_changed_means_the_former_default():
+    """had_default's checkpoint predates han.tfp_upsample and per-network clipping: it must
+    build the time_mlp TFP it was trained with (its weights would not fit otherwise) and
+    record the joint clip it was trained with, while new configs take the new defaults."""
+    from had_lightning.config import from_container
+    from had_lightning.models import TFPUpsample
+    from had_lightning.training.run import read_checkpoint
+
+    ckpt = Path(__file__).resolve().parents[1] / "pretrained" / "had_default" / "checkpoints" / "best.ckpt"
+    stored = read_checkpoint(ckpt)["hyper_parameters"]["config"]
+    assert "tfp_upsample" not in stored["han"] and "clip_per_network" not in stored["train"]["optim"]
+    old = from_container(stored)
+    assert old.han.tfp_upsample is TFPUpsample.time_mlp and old.train.optim.clip_per_network is False
+    new = load_config()
+    assert new.han.tfp_upsample is TFPUpsample.interp_mlp and new.train.optim.clip_per_network is True
+    assert from_container(to_container(new)).han.tfp_upsample is TFPUpsample.interp_mlp  # stored with the key

@@ -118,11 +118,12 @@ class HANConfig:
     # TFP's way back to N frames (see TFPUpsample). time_mlp: the learned dense map over
     # time this project started with; interp_mlp: a fixed linear upsampling then a
     # per-frame MLP, the other reading of the paper's "MLP". Measured (RESULTS.md "Fidelity
-    # switches", 512 steps, val): interp_mlp makes HAN-SP's coarse output as smooth as the
-    # truth (|Δ³|/|Δ¹| 0.995 against 2.78, truth 1.02) and halves HAD's jitter (38.1 -> 20.1)
-    # at a lower MPJPE (15.25 -> 14.83). The default stays time_mlp until a second seed
-    # confirms it (the shipped runs were trained with it).
-    tfp_upsample: TFPUpsample = TFPUpsample.time_mlp
+    # switches", 512 steps, val, 2 seeds): interp_mlp makes HAN-SP's coarse output as smooth
+    # as the truth (|Δ³|/|Δ¹| 0.995 against 2.78, truth 1.02), halves HAD's jitter (37.7 ->
+    # 20.6, mean of seeds 0 and 1) at a lower MPJPE (15.15 -> 14.98), and makes SP the smooth
+    # one (22.9 against AP's 30.0), as in the paper. Hence the default. Runs stored without
+    # this key were time_mlp (config.FORMER_DEFAULTS): the shipped runs load as trained.
+    tfp_upsample: TFPUpsample = TFPUpsample.interp_mlp
     # Sinusoid only, like AGRoL (see blocks.TimestepEmbedder); True adds MDM's MLP.
     time_mlp: bool = False
 
