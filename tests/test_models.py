@@ -252,7 +252,11 @@ def test_paper_size_parameter_counts():
     assert abs(counts["AGRoL"] / 7.48e6 - 1) < 0.02  # AGRoL's published 7.48 M
     assert abs(counts["AvatarPoser"] / 4.12e6 - 1) < 0.02  # AvatarPoser's published 4.12 M
     assert counts["AGRoL-MLP"] < counts["AGRoL"]
-    assert 4e6 < counts["HAN-SP"] < counts["AGRoL"]  # HAN stays below AGRoL's size
+    # HAN is about AGRoL's size: 7.70 M with the per-frame TFP MLPs (the default, 3 x 2 x D²),
+    # 6.28 M with the learned maps over time.
+    assert abs(counts["HAN-SP"] / 7.70e6 - 1) < 0.01 and abs(counts["HAN-SP"] / counts["AGRoL"] - 1) < 0.05
+    time_mlp = sum(p.numel() for p in HAN(replace(HANConfig(), tfp_upsample=TFPUpsample.time_mlp)).parameters())
+    assert abs(time_mlp / 6.28e6 - 1) < 0.01
 
 
 def test_paper_size_forward_runs():

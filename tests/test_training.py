@@ -181,7 +181,8 @@ def test_training_lowers_the_loss_and_moves_the_weights(prepared_cache, tmp_path
     module.load_state_dict(initial.state)
     untrained = loss_and_val_mpjpe()
     assert trained[0] < 0.98 * untrained[0], (trained, untrained)  # measured: 8.67 -> 8.33
-    assert abs(trained[1] - untrained[1]) > 0.02 * untrained[1], (trained, untrained)  # val MPJPE moved
+    # val MPJPE moved (measured 1.2 % with the interp_mlp TFP, 4 % with time_mlp; exactly 0 at lr 0)
+    assert abs(trained[1] - untrained[1]) > 0.005 * untrained[1], (trained, untrained)
     assert val_metric(run, "val/had/mpjpe")[-1] == pytest.approx(trained[1], rel=1e-9)
 
 
