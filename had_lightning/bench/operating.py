@@ -32,9 +32,9 @@ class OperatingPoint:
     val_jitter: float | None  # 10² m/s³
 
 
-def _val_metrics(checkpoint: str | Path | None, cache: str | Path | None, method: str, steps: int | None,
-                 max_sequences: int) -> dict[str, float] | None:
-    """MPJPE and jitter of ``method`` at ``steps`` on the val split, or None without a checkpoint."""
+def _val_scorer(checkpoint: str | Path | None, cache: str | Path | None, max_sequences: int):
+    """(method, steps) -> MPJPE and jitter on the checkpoint's val takes, the checkpoint and its
+    takes loaded once; None without a checkpoint or a prepared cache."""
     if not checkpoint or not Path(checkpoint).exists():
         return None
     from ..evaluation import evaluate
@@ -46,11 +46,15 @@ def _val_metrics(checkpoint: str | Path | None, cache: str | Path | None, method
         return None
     sequences = run_cache(module, cache).split_features("val")  # the run's own skeleton and normalisation
     sequences = sequences[:max_sequences] if max_sequences else sequences
-    sampler = module.cfg.sampler if steps is None else replace(module.cfg.sampler, steps=steps)
-    with torch.inference_mode():
-        result = evaluate(module.predictor(method, sampler=sampler), sequences, module.offsets,
-                          window=module.cfg.data.window, batch_size=module.cfg.eval.batch_windows, method=method)
-    return {"mpjpe": result.mean["mpjpe"], "jitter": result.mean["jitter"]}
+
+    def score(method: str, steps: int | None) -> dict[str, float]:
+        sampler = module.cfg.sampler if steps is None else replace(module.cfg.sampler, steps=steps)
+        with torch.inference_mode():
+            result = evaluate(module.predictor(method, sampler=sampler), sequences, module.offsets,
+                              window=module.cfg.data.window, batch_size=module.cfg.eval.batch_windows, method=method)
+        return {"mpjpe": result.mean["mpjpe"], "jitter": result.mean["jitter"]}
+
+    return score
 
 
 def operating_points(cfg: ExperimentConfig, steps: tuple[int, ...], batch: int, rounds: int, fast: str,
@@ -66,12 +70,14 @@ def operating_points(cfg: ExperimentConfig, steps: tuple[int, ...], batch: int, 
     poses = batch * cfg.data.window
     agrol_ms = timings["agrol"].median / poses * 1e3
     rows = []
+    score_had = _val_scorer(had_checkpoint, cache, max_sequences)
     for r in steps:
         ms = timings[f"had_R{r}"].median / poses * 1e3
-        acc = _val_metrics(had_checkpoint, cache, "had", r, max_sequences) or {}
+        acc = score_had("had", r) if score_had else {}
         calls_r = denoiser_calls(had.sampling_plan("had", replace(had.cfg.sampler, steps=r))[1])
         rows.append(OperatingPoint("had", r, calls_r, ms, ms / agrol_ms, acc.get("mpjpe"), acc.get("jitter")))
-    acc = _val_metrics(agrol_checkpoint, cache, "agrol", None, max_sequences) or {}
+    score_agrol = _val_scorer(agrol_checkpoint, cache, max_sequences)
+    acc = score_agrol("agrol", None) if score_agrol else {}
     agrol_plan = agrol.sampling_plan("agrol")[1]
     rows.append(OperatingPoint("agrol", agrol_plan.steps, denoiser_calls(agrol_plan), agrol_ms, 1.0,
                                acc.get("mpjpe"), acc.get("jitter")))
