@@ -88,6 +88,10 @@ class TrainConfig:
     # checkpoints/last.ckpt is written at every epoch's end and, when > 0, every this many
     # optimiser steps too (0: epochs only): a killed fit loses at most that much work.
     checkpoint_every_n_steps: int = 0
+    # Keep checkpoints/step_NNNNNN.ckpt (weights only) every this many steps, with the
+    # training seconds each took in budgets.jsonl (0: none): one fit gives every budget of
+    # the budget curve while the lr is constant (training/budget.py).
+    keep_every_n_steps: int = 0
 
 
 @dataclass
@@ -196,6 +200,7 @@ def validate(cfg: ExperimentConfig) -> ExperimentConfig:
         ("train.max_epochs", t.max_epochs >= 1 or (t.max_epochs == -1 and t.max_steps >= 1),
          f"{t.max_epochs} (need >= 1, or -1 with train.max_steps > 0)"),
         ("train.max_steps", t.max_steps == -1 or t.max_steps >= 1, f"{t.max_steps} (need >= 1, or -1: no step limit)"),
+        ("train.keep_every_n_steps", t.keep_every_n_steps >= 0, f"{t.keep_every_n_steps} (need >= 0; 0: none)"),
         ("train.checkpoint_every_n_steps", t.checkpoint_every_n_steps >= 0, f"{t.checkpoint_every_n_steps} (need >= 0; 0: epochs only)"),
         ("train.optim.lr", o.lr >= 0, f"{o.lr} (need >= 0)"),
         ("train.optim.grad_clip", o.grad_clip >= 0, f"{o.grad_clip} (need >= 0; 0: no clipping)"),

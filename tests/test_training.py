@@ -363,3 +363,28 @@ def test_test_on_a_folder_of_new_takes_alone_uses_the_runs_skeleton(prepared_cac
     for key in METRIC_KEYS:
         assert got[key] == pytest.approx(want[key], rel=1e-6, abs=1e-9), key
     assert "2 test takes of" in capsys.readouterr().out
+
+
+def test_budget_checkpoints_equal_shorter_fits_and_log_training_time(prepared_cache, tmp_path):
+    # One fit of 2 epochs x 4 steps keeping every 4 steps: its step-4 weights are a 1-epoch
+    # fit's (constant lr, same seed), so one fit gives every budget of the budget curve.
+    from had_lightning.training.budget import read_budgets
+
+    common = ("train.precision=32", "trainer.deterministic=true")
+    with torch_threads(1):
+        long = run_fit(tiny(prepared_cache, tmp_path / "long", "train.keep_every_n_steps=4", *common))
+        short = run_fit(tiny(prepared_cache, tmp_path / "short", "train.max_epochs=1", *common))
+    ckpts = long / "checkpoints"
+    assert sorted(p.name for p in ckpts.glob("step_*.ckpt")) == ["step_000004.ckpt", "step_000008.ckpt"]
+    weights = {s: torch.load(ckpts / f"step_{s:06d}.ckpt", weights_only=True) for s in (4, 8)}
+    assert "optimizer_states" not in weights[4]  # weights only: small enough to keep many
+    at_4, at_8 = weights[4]["state_dict"], weights[8]["state_dict"]
+    last = torch.load(ckpts / "last.ckpt", weights_only=True)["state_dict"]
+    one_epoch = torch.load(short / "checkpoints" / "last.ckpt", weights_only=True)["state_dict"]
+    assert all(torch.equal(at_8[k], last[k]) for k in last)
+    assert all(torch.equal(at_4[k], one_epoch[k]) for k in one_epoch)
+    assert max((at_8[k].double() - at_4[k].double()).abs().max().item() for k in at_4) > 1e-5
+    budgets = read_budgets(long)
+    assert [b["step"] for b in budgets] == [4, 8]
+    assert 0 < budgets[0]["train_s"] < budgets[1]["train_s"]
+    assert not (short / "budgets.jsonl").exists()

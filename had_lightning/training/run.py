@@ -34,10 +34,11 @@ from ..data.splits import load_split
 from ..evaluation import EvalResult, MeanPosePredictor, evaluate, evaluate_ground_truth, render_table
 from .callbacks import ProtocolValidation, TakeProgress, TrainingCurve
 from .module import MotionModule
+from .budget import BudgetCheckpoints
 from .resume import LAST, HistoryCSVLogger, ResumableDataModule, ResumeCheckpoint, ResumePoint, trim_history
 
 #: What a finished ``fit`` leaves beside its checkpoints (cleared when a run starts afresh).
-RUN_TABLES = ("val_history.jsonl", "val_metrics.md", "training_curve.png")
+RUN_TABLES = ("val_history.jsonl", "val_metrics.md", "training_curve.png", "budgets.jsonl")
 
 
 def _loggers(cfg: ExperimentConfig, run_dir: Path, resume: ResumePoint | None) -> list:
@@ -187,7 +188,8 @@ def fit(cfg: ExperimentConfig, callbacks: list[L.Callback] = ()) -> Path:
         precision=cfg.train.precision, accelerator=t.accelerator, devices=t.devices, strategy=t.strategy,
         num_nodes=t.num_nodes, log_every_n_steps=t.log_every_n_steps, enable_progress_bar=t.enable_progress_bar,
         deterministic=t.deterministic, gradient_clip_val=cfg.train.optim.grad_clip or None,
-        callbacks=[validation, *callbacks, curve, best, ResumeCheckpoint(ckpt_dir, cfg.train.checkpoint_every_n_steps)],
+        callbacks=[validation, *callbacks, curve, BudgetCheckpoints(run_dir, cfg.train.keep_every_n_steps), best,
+                   ResumeCheckpoint(ckpt_dir, cfg.train.checkpoint_every_n_steps)],
         logger=_loggers(cfg, run_dir, resume), limit_val_batches=0,
         num_sanity_val_steps=0, enable_model_summary=t.enable_progress_bar,
         use_distributed_sampler=False,  # MotionDataModule shards its crops itself (in order)
