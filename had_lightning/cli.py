@@ -14,7 +14,7 @@ from pathlib import Path
 #: Modules that add commands: each has ``register(subparsers)`` and imports its heavy
 #: dependencies inside the command's function, so ``--help`` stays fast.
 COMMAND_MODULES = (
-    "had_lightning.sweeps.commands",  # sweep, table
+    "had_lightning.sweeps.commands",  # sweep, table, budget
     "had_lightning.apps.commands",  # reconstruct, render, export
     "had_lightning.bench.commands",  # bench
     "had_lightning.training.commands",  # ship

@@ -74,9 +74,10 @@ class TrainConfig:
     # (training/losses.py). Measured (RESULTS.md "Fidelity switches", 512 steps, val): the
     # squared L2 is worse on both counts (HAD 15.55 cm / jitter 63.6 against 15.25 / 38.1).
     loss: DiffusionLoss = DiffusionLoss.per_joint_l2
-    # 16 epochs x 64 steps: the shipped pretrained/had_default. `make fit` on a quiet
-    # 2-core machine: see README "Training" for the measured wall time.
-    max_epochs: int = 16
+    # 32 epochs x 64 steps = 2048 optimiser steps: the shipped pretrained/had_default, the
+    # largest budget of the budget curve (RESULTS.md). `make fit` on a quiet 2-core machine:
+    # see README "Training" for the measured wall time.
+    max_epochs: int = 32
     max_steps: int = -1
     # bf16-mixed: ~2.5x faster on this AMX CPU (the note on issue 5 gives its metric cost).
     precision: str = "bf16-mixed"
@@ -96,13 +97,17 @@ class TrainConfig:
 
 @dataclass
 class EvalConfig:
-    every_n_epochs: int = 3  # the HAD validation callback's period
+    # The HAD validation callback's period (and at the last epoch). Validation draws its noise
+    # from its own generators, so it never changes what a fit learns; with 32 the default fit
+    # validates once, at its end, and its best.ckpt is its last weights.
+    every_n_epochs: int = 32
     # Windows per batch in the protocol loop (many windows at once is the fast path).
     batch_windows: int = 64
     # Seed of the sampler's noise, so a checkpoint always gives the same numbers.
     seed: int = 1234
-    # Validate on at most this many val takes (0: all); the test command uses all.
-    max_sequences: int = 0
+    # Validate on at most this many val takes (0: all; the 4 h data has 281); the test command
+    # uses all.
+    max_sequences: int = 30
 
 
 @dataclass

@@ -12,7 +12,7 @@ metric: mpjpe
 direction: minimize
 sampler: grid
 seeds: [0, 1, 2]
-overrides: [trainer.enable_progress_bar=false, train.max_epochs=6]
+overrides: [trainer.enable_progress_bar=false, train.max_epochs=6, eval.every_n_epochs=3]
 space:
   row:
     lsm: [method=han_sp, han.head=sp, han.ife=false, han.tfp=false, han.hmr=false]

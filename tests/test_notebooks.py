@@ -98,3 +98,45 @@ def test_committed_notebooks_show_the_committed_results(name):
     shown = [o.get("data", {}).get("text/markdown", "") for o in outputs]
     assert tables.build(name, RESULTS).to_markdown() in shown  # the committed table, as it is now
     assert any("image/png" in o.get("data", {}) for o in outputs)
+
+
+def _budget_records() -> list[dict]:
+    """Two seeds of HAD and AGRoL at two budgets (the numbers are test_budget_curve.py's concern)."""
+    return [{"method": method, "seed": seed, "run": f"{method}_s{seed}", "step": step, "train_s": 30.0 * step / 512,
+             "mpjpe": base + seed - step / 1024, "jitter": 2 * base + seed, "gt_jitter": 4.0,
+             "excess_jitter": 2 * base + seed - 4.0}
+            for method, base in (("had", 3.0), ("agrol", 5.0)) for seed in (0, 1) for step in (512, 1024)]
+
+
+def test_budget_notebook_runs(tmp_path, monkeypatch):
+    from had_lightning.sweeps import budget
+
+    csv = tmp_path / "budget.csv"
+    csv.write_text(budget.records_csv(_budget_records()))
+    monkeypatch.setenv("HAD_BUDGET_CSV", str(csv))
+    notebook = nbformat.read(NOTEBOOKS / "budget_curve.ipynb", as_version=4)
+    NotebookClient(notebook, timeout=120, kernel_name="python3",
+                   resources={"metadata": {"path": str(NOTEBOOKS)}}).execute()
+    outputs = [o for cell in notebook.cells if cell.cell_type == "code" for o in cell.outputs]
+    assert not [o for o in outputs if o.output_type == "error"]
+    shown = [o.get("data", {}).get("text/markdown", "") for o in outputs]
+    assert budget.summarize(budget.records_from_csv(csv)).to_markdown() in shown
+    assert any("image/png" in o.get("data", {}) for o in outputs), "no plot"
+    for source in notebook.cells:
+        if source.cell_type == "code":
+            assert "def " not in source.source and "class " not in source.source
+
+
+def test_committed_budget_notebook_shows_the_committed_records():
+    from had_lightning.sweeps import budget
+
+    # results/budget/budget.csv is committed once the budget runs are scored (issue 13 §3);
+    # until then the notebook has no saved outputs (`make notebooks` skips it): skip only this one.
+    if not budget.RESULTS_CSV.exists():
+        pytest.skip("no results/budget/budget.csv yet")
+    notebook = nbformat.read(NOTEBOOKS / "budget_curve.ipynb", as_version=4)
+    outputs = [o for cell in notebook.cells if cell.cell_type == "code" for o in cell.outputs]
+    assert outputs and not [o for o in outputs if o.output_type == "error"]
+    shown = [o.get("data", {}).get("text/markdown", "") for o in outputs]
+    assert budget.summarize(budget.records_from_csv(budget.RESULTS_CSV)).to_markdown() in shown
+    assert any("image/png" in o.get("data", {}) for o in outputs)

@@ -303,26 +303,43 @@ def _copy_of_the_project(dest: Path) -> Path:
     return dest
 
 
+def _shipped_tables(run: Path) -> tuple[Path, bool]:
+    """Where a shipped run's reproducible tables are, and whether they are of ``cache/bundled``
+    given with ``--cache`` (True) rather than the run's own cache.
+
+    A run trained on the bundled CMU split: its own ``metrics.json`` (its test split is
+    ``cache/bundled``'s). A run trained on more (CMU + bandai2, ~4 h) ships its full test
+    numbers in ``metrics.json`` and its numbers on the CMU test takes, a subset of its own
+    test split, in ``cmu_test/``: those are what a test can remake in seconds.
+    """
+    if (run / "cmu_test" / "metrics.json").exists():
+        return run / "cmu_test", True
+    return run, False
+
+
 @pytest.mark.parametrize("run", SHIPPED_RUNS, ids=[p.name for p in SHIPPED_RUNS])
 def test_a_copy_of_the_project_elsewhere_reproduces_the_shipped_run(run, prepared_cache, mocap_root, tmp_path):
     # The run's config and checkpoint name paths of the machine that trained it; the copy
     # must resolve them in itself. Its cache/bundled is the session's prepared bundled data
-    # (the same sources and split the run names), so the copy does not convert it again.
+    # (the same sources and split the run names, or the CMU test takes), so the copy does
+    # not convert it again.
     copy = _copy_of_the_project(tmp_path / "elsewhere" / "had_copy")
     (copy / "cache").mkdir()
     (copy / "cache" / "bundled").symlink_to(prepared_cache, target_is_directory=True)
     out = tmp_path / "out"
-    shipped = json.loads((run / "metrics.json").read_text())
+    tables, on_bundled = _shipped_tables(run)
+    cache_args = ["--cache", str(copy / "cache" / "bundled")] if on_bundled else []
+    shipped = json.loads((tables / "metrics.json").read_text())
     primary = next(iter(shipped))  # the run's own method (HAD for the pair); its rows cost the most
     env = dict(os.environ, HAD_MOCAP_ROOT=str(mocap_root), PYTHONPATH=str(copy), WANDB_MODE="disabled")
     proc = subprocess.run([sys.executable, "-m", "had_lightning", "test", "--run", f"pretrained/{run.name}",
-                           "--method", primary, "--out", str(out), "--quiet", "--threads", "2"], cwd=copy, env=env,
-                          capture_output=True, text=True, timeout=900)
+                           *cache_args, "--method", primary, "--out", str(out), "--quiet", "--threads", "2"],
+                          cwd=copy, env=env, capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr[-3000:]
     # The copy's own package and its own cache folder were used (not this checkout's).
     assert f"takes of {copy / 'cache' / 'bundled'}" in proc.stdout, proc.stdout[:500]
     for name in ("metrics.json", "metrics.md"):  # the shipped tables are only written on purpose (--out)
-        assert (copy / "pretrained" / run.name / name).read_bytes() == (run / name).read_bytes()
+        assert (copy / tables.relative_to(REPO) / name).read_bytes() == (tables / name).read_bytes()
     again = json.loads((out / "metrics.json").read_text())
     assert set(again) == {primary, "mean pose", "GT"}
     for method in again:

@@ -1,4 +1,4 @@
-"""``sweep`` and ``table``: the CLI commands of the sweeps (heavy imports inside each)."""
+"""``sweep``, ``table`` and ``budget``: the CLI commands of the sweeps (heavy imports inside each)."""
 
 from __future__ import annotations
 
@@ -79,6 +79,23 @@ def _table(args: argparse.Namespace) -> int:
     return 0
 
 
+def _budget(args: argparse.Namespace) -> int:
+    from . import budget
+
+    try:
+        records = budget.collect(args.runs)
+    except (FileNotFoundError, ValueError, KeyError, TypeError) as err:  # KeyError: config.yaml without method
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    if not records:
+        print(f"error: no scored step in {len(args.runs)} run folder(s): each needs budgets.jsonl and "
+              "step_NNNNNN/metrics.json (test --ckpt .../step_NNNNNN.ckpt --out RUN/step_NNNNNN)", file=sys.stderr)
+        return 2
+    print(budget.summarize(records).to_markdown())
+    print("-> " + ", ".join(str(p) for p in budget.write(records, args.out, args.figure)))
+    return 0
+
+
 def _overrides_anywhere(parser: argparse.ArgumentParser) -> None:
     """Let key=value overrides also follow the options (``sweep FILE --storage URL a=b``):
     argparse alone takes positionals in one run, so items after an option would be unknown."""
@@ -122,3 +139,10 @@ def register(commands) -> None:
     table.add_argument("--split", default="test", help="which split's numbers (default: test)")
     table.add_argument("--out", help="write OUT.md and OUT.csv")
     table.set_defaults(func=_table)
+
+    curve = commands.add_parser("budget", help="the budget curve: test metrics against training steps and minutes")
+    curve.add_argument("--runs", nargs="+", required=True, help="budget run folders (runs/budget/*/)")
+    curve.add_argument("--out", required=True,
+                       help="write OUT/budget.csv (every record) and OUT/budget.md (the tables)")
+    curve.add_argument("--figure", help="the figure's PNG (default: OUT/budget_curve.png)")
+    curve.set_defaults(func=_budget)

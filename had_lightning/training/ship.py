@@ -69,7 +69,7 @@ def ship(run: str | Path, out: str | Path, overrides: list[str] = (), force: boo
     (out / "checkpoints").mkdir(parents=True, exist_ok=True)
     torch.save(slim, out / "checkpoints" / "best.ckpt")
     (out / "config.yaml").write_text(to_yaml(cfg))
-    for name in ("val_history.jsonl", "val_metrics.md", "training_curve.png"):
+    for name in ("val_history.jsonl", "val_metrics.md", "training_curve.png", "budgets.jsonl"):
         if (run / name).exists():
             shutil.copyfile(run / name, out / name)
     (out / "DATA.md").write_text(data_note(cfg, sources, list(overrides)))

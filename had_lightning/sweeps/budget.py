@@ -1,0 +1,238 @@
+"""The budget curve (issue 13 §3): test metrics against the training budget, per method.
+
+A budget run folder (``fit train.keep_every_n_steps=N``, then ``test --out`` per kept step)
+holds ``config.yaml`` (``method``, ``train.seed``), ``budgets.jsonl`` (``{"step", "train_s"}``)
+and ``step_NNNNNN/metrics.json``; a step not scored yet is skipped. :func:`collect` turns the
+folders into records (one per run and step), :func:`summarize` into the tables (mean ± sample
+std over seeds, HAD/AGRoL ratios against the paper's targets), :func:`png` into the figure.
+The records' CSV (:func:`write`, :func:`records_from_csv`) is what the notebook reads.
+
+Units: MPJPE cm, jitter and excess jitter (jitter - GT's jitter) 10² m/s³, train_s seconds.
+Imports neither torch nor Lightning, except :func:`collect` (the run folders' budget log).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable
+
+from . import paper
+from .spec import REPO_ROOT
+from .tables import Stat
+
+#: Where ``budget --out results/budget`` writes the committed records the notebook shows.
+RESULTS_CSV = REPO_ROOT / "results" / "budget" / "budget.csv"
+HAD, AGROL, AVATARPOSER = "had", "agrol", "avatarposer"  # the config's Method values
+#: Issue 13 §3's targets for HAD against AGRoL at equal steps, as ratios of seed means (HAD / AGRoL).
+MPJPE_RATIO_TARGET = 0.80
+EXCESS_JITTER_RATIO_TARGET = 0.20
+ID_FIELDS = ("method", "seed", "run", "step", "train_s")
+#: The per-(method, step) quantities of the table: key -> (name, unit).
+QUANTITIES = {"train_min": ("Train time", "min"), "mpjpe": paper.METRICS["mpjpe"],
+              "excess_jitter": ("Excess jitter", "10² m/s³"), "jitter": paper.METRICS["jitter"]}
+
+
+# ---- records ---------------------------------------------------------------------------
+def collect(run_dirs: Iterable[str | Path]) -> list[dict]:
+    """One record per (run, scored step): ID_FIELDS, the method's metrics, ``gt_jitter``, ``excess_jitter``."""
+    import yaml
+
+    from ..training.budget import budget_checkpoint_name, read_budgets  # imports Lightning
+
+    records = []
+    for run in map(Path, run_dirs):
+        if not (run / "config.yaml").is_file():
+            raise FileNotFoundError(f"{run}: no config.yaml (not a run folder)")
+        cfg = yaml.safe_load((run / "config.yaml").read_text())
+        method, seed = str(cfg["method"]), int(cfg["train"]["seed"])
+        for budget in read_budgets(run):
+            path = run / Path(budget_checkpoint_name(budget["step"])).stem / "metrics.json"
+            if not path.is_file():
+                continue  # not scored yet (a run in progress)
+            try:
+                table = json.loads(path.read_text())
+                row = table.get(method) or next(iter(table.values()))  # the method's own row is the first
+                gt_jitter = float(table["GT"]["jitter"]) if "GT" in table else float(row["gt_jitter"])
+                metrics = {k: float(v) for k, v in row.items()}
+            except (ValueError, KeyError, TypeError, AttributeError, StopIteration) as err:
+                raise ValueError(f"{path}: not the metrics.json of test --out ({err!r})") from None
+            records.append({"method": method, "seed": seed, "run": run.name, "step": int(budget["step"]),
+                            "train_s": float(budget["train_s"]), **metrics,
+                            "gt_jitter": gt_jitter, "excess_jitter": metrics["jitter"] - gt_jitter})
+    return sorted(records, key=lambda r: (r["method"], r["step"], r["seed"]))
+
+
+def _fields(records: list[dict]) -> list[str]:
+    metrics = [k for k in paper.METRICS if any(k in r for r in records)]
+    extra = sorted({k for r in records for k in r} - {*ID_FIELDS, *metrics, "gt_jitter", "excess_jitter"})
+    return [*ID_FIELDS, *metrics, *extra, "gt_jitter", "excess_jitter"]
+
+
+def records_csv(records: list[dict]) -> str:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, _fields(records), restval="", lineterminator="\n")
+    writer.writeheader()
+    writer.writerows({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()} for r in records)
+    return buf.getvalue()
+
+
+def records_from_csv(path: str | Path) -> list[dict]:
+    """The records :func:`records_csv` wrote (numbers as floats, seed and step as ints)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no budget records at {path} (python -m had_lightning budget --out {path.parent})")
+    out = []
+    for item in csv.DictReader(io.StringIO(path.read_text())):
+        record = {k: float(v) for k, v in item.items() if v != "" and k not in ("method", "run")}
+        out.append(record | {"method": item["method"], "run": item["run"], "seed": int(record["seed"]),
+                             "step": int(record["step"])})
+    return out
+
+
+# ---- tables ----------------------------------------------------------------------------
+@dataclass
+class BudgetRow:
+    """One method at one step budget: each QUANTITIES key's Stat over the seeds."""
+
+    method: str
+    step: int
+    stats: dict[str, Stat | None]
+
+    @property
+    def n(self) -> int:
+        return max((s.n for s in self.stats.values() if s is not None), default=0)
+
+
+def _ratio(a: Stat | None, b: Stat | None) -> float | None:
+    return a.mean / b.mean if a is not None and b is not None and b.mean > 0 else None
+
+
+@dataclass
+class StepComparison:
+    """HAD against AGRoL and AvatarPoser at one step: ratios of seed means (None: a row is missing)."""
+
+    step: int
+    mpjpe_ratio: float | None  # HAD / AGRoL
+    excess_jitter_ratio: float | None  # HAD / AGRoL (None also when AGRoL's excess is <= 0)
+    mpjpe_vs_avatarposer: float | None  # HAD / AvatarPoser
+    seeds: str  # "HAD/AGRoL/AvatarPoser" seed counts
+
+    @property
+    def mpjpe_target_met(self) -> bool | None:
+        return None if self.mpjpe_ratio is None else self.mpjpe_ratio <= MPJPE_RATIO_TARGET
+
+    @property
+    def excess_jitter_target_met(self) -> bool | None:
+        return None if self.excess_jitter_ratio is None else self.excess_jitter_ratio <= EXCESS_JITTER_RATIO_TARGET
+
+
+@dataclass
+class BudgetTable:
+    rows: list[BudgetRow]
+    comparisons: list[StepComparison]
+
+    def row(self, method: str, step: int) -> BudgetRow | None:
+        return next((r for r in self.rows if (r.method, r.step) == (method, step)), None)
+
+    def to_markdown(self, digits: int = 2) -> str:
+        head = ["method", "steps", *(f"{name} ({unit})" for name, unit in QUANTITIES.values()), "seeds"]
+        lines = ["**Budget curve: test metrics at each optimiser-step budget (mean ± std over seeds)**", "",
+                 "| " + " | ".join(head) + " |", "|---|" + "---:|" * (len(head) - 1)]
+        for r in self.rows:
+            cells = [paper.DISPLAY.get(r.method, r.method), str(r.step),
+                     *(s.format(digits) if s else "–" for s in r.stats.values()), str(r.n)]
+            lines.append("| " + " | ".join(cells) + " |")
+        verdict = {True: "met", False: "not met", None: "–"}
+        number = lambda v: "–" if v is None else f"{v:.3f}"  # noqa: E731
+        lines += ["", "**HAD against AGRoL and AvatarPoser at equal steps (ratios of seed means)**", "",
+                  f"| steps | MPJPE HAD/AGRoL | ≤ {MPJPE_RATIO_TARGET:.2f} | excess jitter HAD/AGRoL | "
+                  f"≤ {EXCESS_JITTER_RATIO_TARGET:.2f} | MPJPE HAD/AvatarPoser | seeds HAD/AGRoL/AvatarPoser |",
+                  "|---:|---:|---|---:|---|---:|---|"]
+        for c in self.comparisons:
+            cells = [str(c.step), number(c.mpjpe_ratio), verdict[c.mpjpe_target_met], number(c.excess_jitter_ratio),
+                     verdict[c.excess_jitter_target_met], number(c.mpjpe_vs_avatarposer), c.seeds]
+            lines.append("| " + " | ".join(cells) + " |")
+        theirs = [1 + change / 100 for change in paper.TABLE1_TEXT_CHANGES.values()]  # Sec. 4.4's changes, %
+        lines += ["", f"- targets (issue 13 §3): HAD's MPJPE ≤ {MPJPE_RATIO_TARGET:.2f} × AGRoL's and its jitter in "
+                  f"excess of GT's ≤ {EXCESS_JITTER_RATIO_TARGET:.2f} × AGRoL's at the same steps (the paper's "
+                  f"ratios, Sec. 4.4: {theirs[0]:.2f} and {theirs[1]:.2f})"]
+        return "\n".join(lines)
+
+
+def summarize(records: list[dict]) -> BudgetTable:
+    """Rows per (method, step), HAD's first; a comparison at each step HAD has and AGRoL or AvatarPoser has."""
+    groups: dict[tuple[str, int], list[dict]] = {}
+    for r in records:
+        groups.setdefault((r["method"], r["step"]), []).append(r)
+    rows = [BudgetRow(m, s, {"train_min": Stat.of(r["train_s"] / 60 for r in rs),
+                             **{k: Stat.of(r.get(k) for r in rs) for k in list(QUANTITIES)[1:]}})
+            for (m, s), rs in sorted(groups.items(), key=lambda kv: (kv[0][0] != HAD, kv[0]))]
+    table = BudgetTable(rows, [])
+    for step in sorted({s for m, s in groups if m == HAD}):
+        had, agrol, ap = (table.row(m, step) for m in (HAD, AGROL, AVATARPOSER))
+        if agrol is None and ap is None:
+            continue
+        stat = lambda row, key: row.stats[key] if row else None  # noqa: E731
+        table.comparisons.append(StepComparison(
+            step, _ratio(stat(had, "mpjpe"), stat(agrol, "mpjpe")),
+            _ratio(stat(had, "excess_jitter"), stat(agrol, "excess_jitter")),
+            _ratio(stat(had, "mpjpe"), stat(ap, "mpjpe")), "/".join(str(r.n if r else 0) for r in (had, agrol, ap))))
+    return table
+
+
+# ---- figure ----------------------------------------------------------------------------
+def png(records: list[dict]) -> bytes:
+    """2×2 panels, MPJPE and excess jitter against optimiser steps (log) and training minutes;
+    one line per method, error bars the std over seeds."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    table = summarize(records)
+    fig = Figure(figsize=(10, 7), layout="constrained")  # the Agg canvas, not pyplot: no global state
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(2, 2)
+    for i, method in enumerate(dict.fromkeys(r.method for r in table.rows)):
+        rows = [r for r in table.rows if r.method == method and r.stats["mpjpe"] is not None]
+        minutes = [r.stats["train_min"] for r in rows]
+        for row_axes, key in zip(axes, ("mpjpe", "excess_jitter")):
+            ys = [r.stats[key] for r in rows]
+            for ax, xs, xerr in ((row_axes[0], [r.step for r in rows], None),
+                                 (row_axes[1], [m.mean for m in minutes], [m.std or 0 for m in minutes])):
+                ax.errorbar(xs, [y.mean for y in ys], yerr=[y.std or 0 for y in ys], xerr=xerr, marker="o",
+                            capsize=2, color=f"C{i}", label=paper.DISPLAY.get(method, method))
+    steps = sorted({r.step for r in table.rows})
+    for (steps_ax, minutes_ax), key in zip(axes, ("mpjpe", "excess_jitter")):
+        name, unit = QUANTITIES[key]
+        steps_ax.set(xscale="log", xlabel="optimiser steps", ylabel=f"{name} ({unit})", xticks=steps)
+        steps_ax.set_xticklabels([str(s) for s in steps])
+        steps_ax.minorticks_off()
+        minutes_ax.set(xlabel="training wall-clock (min)", ylabel=f"{name} ({unit})")
+    for ax in axes[1]:
+        ax.axhline(0.0, color="grey", lw=0.8, ls=":")  # GT's own jitter
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle("test split, mean ± std over seeds")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    return buf.getvalue()
+
+
+def plot(records: list[dict], path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(png(records))
+    return path
+
+
+def write(records: list[dict], out: str | Path, figure: str | Path | None = None) -> list[Path]:
+    """``OUT/budget.csv`` (the records: every number), ``OUT/budget.md`` (the tables), the figure
+    (default ``OUT/budget_curve.png``)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    csv_path, md = out / "budget.csv", out / "budget.md"
+    csv_path.write_text(records_csv(records))
+    md.write_text(summarize(records).to_markdown() + "\n")
+    return [csv_path, md, plot(records, figure or out / "budget_curve.png")]

@@ -1,0 +1,133 @@
+"""The budget curve's records, tables, figure and CLI on run folders made here with known numbers.
+
+The folders are what a budget run writes: the real ``config.yaml`` (``to_yaml`` of a loaded
+config), ``budgets.jsonl`` and ``step_NNNNNN/metrics.json`` in ``test``'s schema. Every run has
+one more step in its budget log than it has scored (a run in progress): those are skipped.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from had_lightning.cli import main
+from had_lightning.config import load_config, to_yaml
+from had_lightning.metrics import METRIC_KEYS
+from had_lightning.sweeps import budget
+
+GT_JITTER = 4.0
+#: (method, seed) -> {step: (train_s, mpjpe cm, jitter 10² m/s³)}; each run also logs one step unscored.
+RUNS = {
+    ("had", 0): {512: (60.0, 3.0, 5.0), 1024: (150.0, 3.0, 6.0)},
+    ("had", 1): {512: (120.0, 4.0, 5.4), 1024: (210.0, 3.0, 6.0)},
+    ("agrol", 0): {512: (30.0, 4.0, 10.0), 1024: (60.0, 3.5, 9.0)},
+    ("agrol", 1): {512: (30.0, 6.0, 12.0), 1024: (60.0, 3.5, 9.0)},
+    ("avatarposer", 0): {512: (12.0, 7.0, 20.0)},
+}
+UNSCORED_STEP = 4096
+
+
+def make_run(root: Path, method: str, seed: int, steps: dict[int, tuple[float, float, float]]) -> Path:
+    run = root / f"{method}_s{seed}"
+    run.mkdir(parents=True)
+    (run / "config.yaml").write_text(to_yaml(load_config([], [f"method={method}", f"train.seed={seed}",
+                                                               f"run_dir={run}"])))
+    log = [{"step": step, "train_s": train_s} for step, (train_s, _, _) in steps.items()]
+    log.append({"step": UNSCORED_STEP, "train_s": 999.0})
+    (run / "budgets.jsonl").write_text("".join(json.dumps(r) + "\n" for r in log))
+    for step, (_, mpjpe, jitter) in steps.items():
+        row = {k: 1.0 for k in METRIC_KEYS} | {"mpjpe": mpjpe, "jitter": jitter, "gt_jitter": GT_JITTER}
+        gt = {k: 0.0 for k in METRIC_KEYS} | {"jitter": GT_JITTER, "gt_jitter": GT_JITTER}
+        folder = run / f"step_{step:06d}"
+        folder.mkdir()
+        (folder / "metrics.json").write_text(json.dumps({method: row, "mean pose": row, "GT": gt}))
+    return run
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory) -> list[Path]:
+    root = tmp_path_factory.mktemp("budget")
+    return [make_run(root, m, s, steps) for (m, s), steps in RUNS.items()]
+
+
+def test_collect_reads_every_scored_step_and_skips_the_rest(runs):
+    records = budget.collect(runs)
+    assert len(records) == sum(len(steps) for steps in RUNS.values())
+    assert UNSCORED_STEP not in {r["step"] for r in records}
+    had = next(r for r in records if (r["run"], r["step"]) == ("had_s1", 512))
+    assert (had["method"], had["seed"], had["train_s"], had["mpjpe"]) == ("had", 1, 120.0, 4.0)
+    assert had["gt_jitter"] == GT_JITTER and had["excess_jitter"] == pytest.approx(5.4 - GT_JITTER)
+    assert set(METRIC_KEYS) <= set(had)
+
+
+def test_table_means_stds_and_ratios(runs):
+    table = budget.summarize(budget.collect(runs))
+    had = table.row("had", 512).stats
+    assert (had["mpjpe"].mean, had["mpjpe"].std, had["mpjpe"].n) == pytest.approx((3.5, math.sqrt(0.5), 2))
+    assert (had["excess_jitter"].mean, had["excess_jitter"].std) == pytest.approx((1.2, math.sqrt(0.08)))
+    assert had["jitter"].mean == pytest.approx(5.2)
+    assert (had["train_min"].mean, had["train_min"].std) == pytest.approx((1.5, math.sqrt(0.5)))  # 1 and 2 min
+    agrol = table.row("agrol", 512).stats
+    assert (agrol["mpjpe"].mean, agrol["mpjpe"].std) == pytest.approx((5.0, math.sqrt(2)))
+    assert agrol["excess_jitter"].mean == pytest.approx(7.0)
+    ap = table.row("avatarposer", 512).stats["mpjpe"]
+    assert (ap.mean, ap.std, ap.n) == (7.0, None, 1)
+    assert table.row("avatarposer", 1024) is None
+
+    at_512, at_1024 = table.comparisons
+    assert (at_512.step, at_512.mpjpe_ratio, at_512.excess_jitter_ratio, at_512.mpjpe_vs_avatarposer) == \
+        pytest.approx((512, 3.5 / 5.0, 1.2 / 7.0, 3.5 / 7.0))
+    assert at_512.mpjpe_target_met and at_512.excess_jitter_target_met
+    assert (at_1024.mpjpe_ratio, at_1024.excess_jitter_ratio, at_1024.mpjpe_vs_avatarposer) == \
+        pytest.approx((3.0 / 3.5, 2.0 / 5.0, None))
+    assert at_1024.mpjpe_target_met is False and at_1024.excess_jitter_target_met is False
+
+    text = table.to_markdown()
+    assert "| HAD | 512 | 1.50 ± 0.71 | 3.50 ± 0.71 | 1.20 ± 0.28 | 5.20 ± 0.28 | 2 |" in text
+    assert "| AvatarPoser | 512 | 0.20 | 7.00 | 16.00 | 20.00 | 1 |" in text
+    assert "| 512 | 0.700 | met | 0.171 | met | 0.500 | 2/2/1 |" in text
+    assert "| 1024 | 0.857 | not met | 0.400 | not met | – | 2/2/0 |" in text
+
+
+def test_target_edges():
+    at_target = budget.StepComparison(1, budget.MPJPE_RATIO_TARGET, budget.EXCESS_JITTER_RATIO_TARGET, None, "")
+    assert at_target.mpjpe_target_met and at_target.excess_jitter_target_met  # "<=": the target itself is met
+    missing = budget.StepComparison(1, None, None, None, "")
+    assert missing.mpjpe_target_met is None and missing.excess_jitter_target_met is None
+
+
+def test_cli_writes_csv_markdown_and_figure(runs, tmp_path, capsys):
+    figure = tmp_path / "docs" / "budget_curve.png"
+    assert main(["budget", "--runs", *map(str, runs), "--out", str(tmp_path / "out"), "--figure", str(figure)]) == 0
+    printed = capsys.readouterr().out
+    records = budget.collect(runs)
+    markdown = budget.summarize(records).to_markdown()
+    assert markdown in printed
+    assert (tmp_path / "out" / "budget.md").read_text() == markdown + "\n"
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the CSV holds every record, read back as it was written (what the notebook shows)
+    csv_path = tmp_path / "out" / "budget.csv"
+    back = budget.records_from_csv(csv_path)
+    assert len(back) == len(records) and budget.records_csv(back) == csv_path.read_text()
+    for b, r in zip(back, records):
+        assert b.keys() == r.keys() and all(b[k] == pytest.approx(r[k]) for k in r)
+    assert budget.summarize(back).to_markdown() == markdown
+
+
+def test_cli_error_when_nothing_is_scored(tmp_path, capsys):
+    run = make_run(tmp_path, "had", 0, {})
+    assert main(["budget", "--runs", str(run), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: no scored step in 1 run folder(s)") and err.count("\n") == 1
+    assert not (tmp_path / "out").exists()
+    assert main(["budget", "--runs", str(tmp_path / "nowhere"), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "no config.yaml" in err and err.count("\n") == 1
+    broken = make_run(tmp_path / "broken", "had", 0, {512: (1.0, 3.0, 5.0)})
+    (broken / "step_000512" / "metrics.json").write_text('{"had": {"mpjpe": 3.0')  # cut short by a kill
+    assert main(["budget", "--runs", str(broken), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "step_000512/metrics.json" in err and err.count("\n") == 1
