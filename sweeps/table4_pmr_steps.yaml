@@ -1,10 +1,10 @@
 # Table 4: the share of PMR steps at R = 8, and the number of steps R at 25 % PMR, on the
-# shipped HAN pair (pretrained/had_default): evaluation only. Seeds: the sampler's noise.
+# former shipped HAN pair (pretrained/had_cmu, CMU data): evaluation only. Seeds: the sampler's noise.
 # R = 1000 is sweeps/table4_r1000.yaml (on a subset of takes by default: it is 125x R = 8).
 name: table4_pmr_steps
 kind: evaluate
 table: table4
-checkpoint: pretrained/had_default/checkpoints/best.ckpt  # or runs/had/checkpoints/best.ckpt after `make fit`
+checkpoint: pretrained/had_cmu/checkpoints/best.ckpt  # the results/ tables; or runs/had/checkpoints/best.ckpt after `make fit`
 splits: [val, test]
 metric: mpjpe
 direction: minimize

@@ -131,3 +131,20 @@ def test_cli_error_when_nothing_is_scored(tmp_path, capsys):
     assert main(["budget", "--runs", str(broken), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and "step_000512/metrics.json" in err and err.count("\n") == 1
+
+
+def test_equal_wall_clock_interpolates_each_method_between_its_own_budgets():
+    from had_lightning.sweeps.budget import summarize
+
+    def rec(method, step, minutes, mpjpe):
+        return {"method": method, "seed": 0, "run": method, "step": step, "train_s": 60.0 * minutes,
+                "mpjpe": mpjpe, "jitter": mpjpe + 5, "gt_jitter": 4.0, "excess_jitter": mpjpe + 1}
+
+    table = summarize([rec("had", 512, 6.0, 6.0), rec("had", 1024, 12.0, 5.0),
+                       rec("agrol", 512, 2.0, 7.0), rec("agrol", 1024, 4.0, 6.0), rec("agrol", 2048, 8.0, 4.0)])
+    assert table.at_minutes("agrol", 6.0) == pytest.approx(5.0)  # halfway between 6.0 at 4 min and 4.0 at 8
+    assert table.at_minutes("had", 9.0, "excess_jitter") == pytest.approx(6.5)
+    assert table.at_minutes("agrol", 12.0) is None and table.at_minutes("had", 4.0) is None  # no extrapolation
+    md = table.wall_clock_markdown()
+    assert "| 6.00 | HAD 512 | 6.00 | 5.00 | 7.00 | 6.00 |" in md
+    assert "| 12.00 | HAD 1024 | 5.00 | – | 6.00 | – |" in md

@@ -83,7 +83,7 @@ def test_coarse_roughness_on_the_shipped_pair(prepared_cache):
     from had_lightning.evaluation.roughness import coarse_roughness
     from had_lightning.training.run import load_module
 
-    module = load_module(Path(__file__).resolve().parents[1] / "pretrained" / "had_default" / "checkpoints" / "best.ckpt")
+    module = load_module(Path(__file__).resolve().parents[1] / "pretrained" / "had_cmu" / "checkpoints" / "best.ckpt")
     rows = coarse_roughness(module, MotionCache(prepared_cache).split_features("val")[:2], steps=(999,))
     by = {r.network: r for r in rows}
     assert set(by) == {"han_sp", "han_ap"}
@@ -92,14 +92,14 @@ def test_coarse_roughness_on_the_shipped_pair(prepared_cache):
 
 
 def test_a_config_stored_before_a_default_changed_means_the_former_default():
-    """had_default's checkpoint predates han.tfp_upsample and per-network clipping: it must
+    """had_cmu's checkpoint (the former had_default) predates han.tfp_upsample and per-network clipping: it must
     build the time_mlp TFP it was trained with (its weights would not fit otherwise) and
     record the joint clip it was trained with, while new configs take the new defaults."""
     from had_lightning.config import from_container
     from had_lightning.models import TFPUpsample
     from had_lightning.training.run import read_checkpoint
 
-    ckpt = Path(__file__).resolve().parents[1] / "pretrained" / "had_default" / "checkpoints" / "best.ckpt"
+    ckpt = Path(__file__).resolve().parents[1] / "pretrained" / "had_cmu" / "checkpoints" / "best.ckpt"
     stored = read_checkpoint(ckpt)["hyper_parameters"]["config"]
     assert "tfp_upsample" not in stored["han"] and "clip_per_network" not in stored["train"]["optim"]
     old = from_container(stored)

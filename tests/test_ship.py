@@ -12,7 +12,7 @@ from had_lightning.cli import main as cli_main
 from had_lightning.training.run import load_module, read_checkpoint
 
 REPO = Path(__file__).resolve().parents[1]
-SHIPPED = REPO / "pretrained" / "had_default"
+SHIPPED = REPO / "pretrained" / "had_cmu"  # trained on the bundled CMU split
 
 
 def _fake_run(tmp_path: Path, split: str | None = None) -> Path:

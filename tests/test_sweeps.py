@@ -338,6 +338,20 @@ def test_table1_from_run_folders(had_checkpoint):
     assert table.row("LoBSTr").paper["mpjpe"] == 9.02
 
 
+def test_table1_is_rebuilt_from_the_shipped_runs_alone():
+    """``table table1`` with no runs of one's own: the pretrained/ runs of the default data (one
+    per method, the budget curve's largest budget), never the CMU-only or online ones; the
+    committed results/table1 is exactly that table."""
+    shipped = tables.shipped_on_default_data()
+    assert sorted(p.name for p in shipped) == ["agrol", "agrol_mlp", "avatarposer", "had_default"]
+    table = tables.table1(shipped)
+    for method in ("had", "han_sp", "han_ap", "agrol", "agrol_mlp", "avatarposer", "GT", "mean pose"):
+        assert table.row(method).n == 1, method
+    assert "294 test takes of cache/cmu_bandai2" in table.notes[0]
+    committed = Path(__file__).resolve().parents[1] / "results" / "table1.csv"
+    assert table.to_csv().splitlines() == committed.read_text().splitlines()
+
+
 def test_table1_relative_claims_are_the_papers_arithmetic(tmp_path):
     # The paper's own Table 1 as our runs' metrics.json: the relative lines must then be the
     # paper's Sec. 4.4 numbers (-18.3 % MPJPE from the table; excess jitter -81.29 %).

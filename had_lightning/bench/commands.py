@@ -24,7 +24,7 @@ def register(subparsers) -> None:
     bench.add_argument("--size", action="append", choices=("default", "paper", "tiny"),
                        help="network sizes, first one leads (repeatable; default: default, paper)")
     bench.add_argument("--checkpoint", help="trained HAD checkpoint for the bf16 check and the operating points' "
-                       "accuracy (default: pretrained/had_default/checkpoints/best.ckpt)")
+                       "accuracy (default: pretrained/had_cmu/checkpoints/best.ckpt)")
     bench.add_argument("--cache", help="prepared data for those checks and the data loader (default: the run's own)")
     bench.add_argument("--compile", action="store_true", help="add the torch.compile study (cold cache, ~3 min more)")
     bench.add_argument("--no-training", action="store_true", help="skip the training measurements")

@@ -82,3 +82,40 @@ def operating_points(cfg: ExperimentConfig, steps: tuple[int, ...], batch: int, 
     rows.append(OperatingPoint("agrol", agrol_plan.steps, denoiser_calls(agrol_plan), agrol_ms, 1.0,
                                acc.get("mpjpe"), acc.get("jitter")))
     return [asdict(r) for r in rows]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m had_lightning.bench.operating``: the operating points of two trained runs alone
+    (the full ``bench`` times them on the CMU pair), on one thread by default, as JSON."""
+    import argparse
+    import json
+    import sys
+
+    from ..config import load_config
+    from ..threads import torch_threads
+
+    parser = argparse.ArgumentParser(prog="python -m had_lightning.bench.operating", description=main.__doc__)
+    parser.add_argument("--had", default="pretrained/had_default/checkpoints/best.ckpt", help="HAD checkpoint")
+    parser.add_argument("--agrol", default="pretrained/agrol/checkpoints/best.ckpt", help="AGRoL checkpoint")
+    parser.add_argument("--steps", default="8,5,4,3,2", help="HAD's sampler steps R to try")
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--rounds", type=int, default=7)
+    parser.add_argument("--out", help="write the rows as JSON here")
+    args = parser.parse_args(argv)
+    with torch_threads(args.threads):
+        rows = operating_points(load_config(), tuple(int(s) for s in args.steps.split(",")), batch=16,
+                                rounds=args.rounds, fast="bf16", had_checkpoint=args.had, agrol_checkpoint=args.agrol,
+                                cache=None)
+    for row in rows:
+        print(json.dumps(row))
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        command = " ".join(["python -m had_lightning.bench.operating", *(sys.argv[1:] if argv is None else argv)])
+        Path(args.out).write_text(json.dumps({"command": command,
+                                              "had": args.had, "agrol": args.agrol, "threads": args.threads,
+                                              "rows": rows}, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

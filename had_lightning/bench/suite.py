@@ -36,9 +36,9 @@ class BenchOptions:
     # Offline operating points: HAD at these R against AGRoL, (ms/pose, val MPJPE, jitter);
     # the accuracy from `checkpoint` (HAD) and `agrol_checkpoint` on their own val takes.
     operating_steps: tuple[int, ...] = (8, 5, 4)
-    agrol_checkpoint: str = str(REPO_ROOT / "pretrained" / "agrol" / "checkpoints" / "best.ckpt")
+    agrol_checkpoint: str = str(REPO_ROOT / "pretrained" / "agrol_cmu" / "checkpoints" / "best.ckpt")
     # Online latency frontier: these trained runs x online_steps x online_backends, 1 thread.
-    online_runs: tuple[str, ...] = (str(REPO_ROOT / "pretrained" / "had_default"), str(REPO_ROOT / "pretrained" / "had_online"))
+    online_runs: tuple[str, ...] = (str(REPO_ROOT / "pretrained" / "had_cmu"), str(REPO_ROOT / "pretrained" / "had_online"))
     online_steps: tuple[int, ...] = (8, 5, 4, 2)
     online_backends: tuple[str, ...] = ("eager", "compiled", "onnxruntime")
     frontier_frames: int = 60
@@ -46,9 +46,10 @@ class BenchOptions:
     han_sizes: bool = True  # HAD at smaller HANs against AGRoL
     kernels: bool = True
     profile: bool = True  # matmul share of HAD's and AGRoL's time
-    # The trained HAD of the accuracy checks (bf16 effect, operating points): the shipped one,
+    # The trained HAD of the accuracy checks (bf16 effect, operating points): the shipped CMU pair
+    # (had_cmu, agrol_cmu: what bench.json measured; 7 val takes, so the accuracy runs are short),
     # on its own data (cache None: the run's own cache_dir; the data loader study reads it too).
-    checkpoint: str = str(REPO_ROOT / "pretrained" / "had_default" / "checkpoints" / "best.ckpt")
+    checkpoint: str = str(REPO_ROOT / "pretrained" / "had_cmu" / "checkpoints" / "best.ckpt")
     cache: str | None = None
     accuracy: bool = True
     accuracy_takes: int = 0  # 0: every val take

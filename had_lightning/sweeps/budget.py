@@ -138,6 +138,34 @@ class BudgetTable:
     def row(self, method: str, step: int) -> BudgetRow | None:
         return next((r for r in self.rows if (r.method, r.step) == (method, step)), None)
 
+    def at_minutes(self, method: str, minutes: float, key: str = "mpjpe") -> float | None:
+        """``method``'s seed-mean ``key`` after ``minutes`` of training, interpolated linearly
+        between its budgets (None outside the minutes its budgets span)."""
+        points = sorted((r.stats["train_min"].mean, r.stats[key].mean) for r in self.rows
+                        if r.method == method and r.stats["train_min"] and r.stats[key])
+        for (x0, y0), (x1, y1) in zip(points, points[1:]):
+            if x0 <= minutes <= x1:
+                return y0 + (y1 - y0) * (minutes - x0) / (x1 - x0) if x1 > x0 else y0
+        return points[0][1] if len(points) == 1 and abs(points[0][0] - minutes) < 1e-9 else None
+
+    def wall_clock_markdown(self, digits: int = 2) -> str:
+        """Every method at the training minutes of every budget of every method (MPJPE, excess jitter)."""
+        methods = list(dict.fromkeys(r.method for r in self.rows))
+        names = [paper.DISPLAY.get(m, m) for m in methods]
+        head = ["minutes", "budget", *(f"{n} MPJPE" for n in names), *(f"{n} excess jitter" for n in names)]
+        lines = ["**Equal training wall-clock: every method at each budget's minutes (linear between its own "
+                 "budgets; – outside them)**", "", "| " + " | ".join(head) + " |",
+                 "|---:|---|" + "---:|" * (len(head) - 2)]
+        number = lambda v: "–" if v is None else f"{v:.{digits}f}"  # noqa: E731
+        points = sorted(((r.stats["train_min"].mean, r) for r in self.rows if r.stats["train_min"] and r.stats["mpjpe"]),
+                        key=lambda p: p[0])
+        for minutes, r in points:
+            cells = [number(minutes), f"{paper.DISPLAY.get(r.method, r.method)} {r.step}"]
+            for key in ("mpjpe", "excess_jitter"):
+                cells += [number(self.at_minutes(m, minutes, key)) for m in methods]
+            lines.append("| " + " | ".join(cells) + " |")
+        return "\n".join(lines)
+
     def to_markdown(self, digits: int = 2) -> str:
         head = ["method", "steps", *(f"{name} ({unit})" for name, unit in QUANTITIES.values()), "seeds"]
         lines = ["**Budget curve: test metrics at each optimiser-step budget (mean ± std over seeds)**", "",
@@ -160,6 +188,8 @@ class BudgetTable:
         lines += ["", f"- targets (issue 13 §3): HAD's MPJPE ≤ {MPJPE_RATIO_TARGET:.2f} × AGRoL's and its jitter in "
                   f"excess of GT's ≤ {EXCESS_JITTER_RATIO_TARGET:.2f} × AGRoL's at the same steps (the paper's "
                   f"ratios, Sec. 4.4: {theirs[0]:.2f} and {theirs[1]:.2f})"]
+        if len({r.method for r in self.rows}) > 1:
+            lines += ["", self.wall_clock_markdown(digits)]
         return "\n".join(lines)
 
 

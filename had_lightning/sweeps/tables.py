@@ -180,13 +180,26 @@ def _check(records: list[dict], table: str) -> list[dict]:
 
 
 # ---- Table 1 ---------------------------------------------------------------------------
+def _scored_on(metrics_json: Path) -> str:
+    """The first line ``test --out`` wrote beside it ("294 test takes of cache/cmu_bandai2"), or ""."""
+    md = metrics_json.with_name("metrics.md")
+    return md.read_text().splitlines()[0].strip() if md.is_file() else ""
+
+
 def table1(run_dirs: Iterable[str | Path], split_note: str = "") -> PaperTable:
-    """Table 1 from run folders' ``metrics.json`` (several folders of one method: seeds)."""
+    """Table 1 from run folders' ``metrics.json`` (several folders of one method: seeds).
+
+    ``split_note`` (what "ours" was scored on): by default the takes the runs' ``metrics.md``
+    name, when they all name the same."""
     by_method: dict[str, list[dict]] = {}
+    scored_on = set()
     for d in run_dirs:
         path = Path(d) / "metrics.json" if Path(d).is_dir() else Path(d)
+        scored_on.add(_scored_on(path))
         for method, values in json.loads(path.read_text()).items():
             by_method.setdefault(method, []).append(values)
+    if not split_note and len(scored_on) == 1:
+        split_note = scored_on.pop()
     rows = []
     # (the GT row: zero errors and the ground truth's own jitters, what every method's is read
     # against; the mean-pose row, ours only: what a model must beat to have learnt anything)
@@ -195,6 +208,23 @@ def table1(run_dirs: Iterable[str | Path], split_note: str = "") -> PaperTable:
         rows.append(Row(key, paper.DISPLAY.get(key, key), ours=ours, paper=dict(theirs)))
     notes = ["paper: AMASS protocol 1; ours: " + (split_note or "the bundled CMU data's test split")]
     return PaperTable("table1", "Table 1: comparison with the state of the art", paper.TABLE1_COLUMNS, (), rows, notes)
+
+
+def shipped_on_default_data() -> list[Path]:
+    """The ``pretrained/`` runs trained and scored on the default data's split (Table 1's
+    runs: one per method, at the budget curve's largest budget), not the CMU-only or online ones."""
+    import yaml
+
+    from ..config import load_config
+    from ..paths import portable
+
+    default_split = portable(load_config().data.split)
+    runs = []
+    for metrics in sorted((REPO_ROOT / "pretrained").glob("*/metrics.json")):
+        config = yaml.safe_load((metrics.parent / "config.yaml").read_text())
+        if config["data"]["split"] == default_split:
+            runs.append(metrics.parent)
+    return runs
 
 
 # ---- Table 2 ---------------------------------------------------------------------------
@@ -352,7 +382,7 @@ def build(name: str, source: str | Path | Iterable[str | Path] | None = None, sp
     if name == "table1":
         if source is None:  # this checkout's own runs, else the shipped ones (never both: same weights twice)
             source = [p.parent for p in sorted((REPO_ROOT / "runs").glob("*/metrics.json"))] or \
-                     [p.parent for p in sorted((REPO_ROOT / "pretrained").glob("*/metrics.json"))]
+                     shipped_on_default_data()
         runs = [source] if isinstance(source, (str, Path)) else list(source)
         return table1(runs)
     if name not in BUILDERS:

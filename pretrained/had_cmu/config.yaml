@@ -1,6 +1,6 @@
-name: agrol
-method: agrol
-run_dir: pretrained/agrol
+name: had
+method: had
+run_dir: pretrained/had_cmu
 data:
   sources:
   - ${mocap:}
@@ -8,7 +8,6 @@ data:
   split: configs/data/splits/bundled.yaml
   smplh_model: null
   fps: null
-  unit: auto
   mappings: []
   skeleton: canonical
   window: 196
@@ -32,8 +31,6 @@ han:
   - 8
   hmr_dim: 96
   hmr_residual: true
-  hmr_partition: torso_arms_legs
-  tfp_upsample: time_mlp
   time_mlp: false
 agrol:
   motion_dim: 132
@@ -52,7 +49,6 @@ avatarposer:
   dropout: 0.1
   window: 40
   head_hidden: 256
-  train_frames: 4
 schedule:
   kind: cosine
   steps: 1000
@@ -64,23 +60,19 @@ sampler:
   eta: 0.0
 train:
   optim:
-    optimizer: adamw
+    optimizer: adam
     lr: 0.0003
-    weight_decay: 0.0001
-    decay_every: 225000
-    decay_factor: 0.0333333
-    grad_clip: 0.0
-    clip_per_network: true
+    weight_decay: 0.0
+    decay_every: 0
+    decay_factor: 1.0
+    grad_clip: 1.0
   intermediate_supervision: true
-  loss: per_joint_l2
   max_epochs: 16
   max_steps: -1
   precision: bf16-mixed
   seed: 0
-  compile: false
-  checkpoint_every_n_steps: 0
 eval:
-  every_n_epochs: 16
+  every_n_epochs: 3
   batch_windows: 64
   seed: 1234
   max_sequences: 0

@@ -1,6 +1,6 @@
-name: had
-method: had
-run_dir: runs/had
+name: agrol
+method: agrol
+run_dir: pretrained/agrol_cmu
 data:
   sources:
   - ${mocap:}
@@ -8,6 +8,7 @@ data:
   split: configs/data/splits/bundled.yaml
   smplh_model: null
   fps: null
+  unit: auto
   mappings: []
   skeleton: canonical
   window: 196
@@ -31,6 +32,8 @@ han:
   - 8
   hmr_dim: 96
   hmr_residual: true
+  hmr_partition: torso_arms_legs
+  tfp_upsample: time_mlp
   time_mlp: false
 agrol:
   motion_dim: 132
@@ -49,6 +52,7 @@ avatarposer:
   dropout: 0.1
   window: 40
   head_hidden: 256
+  train_frames: 4
 schedule:
   kind: cosine
   steps: 1000
@@ -60,19 +64,23 @@ sampler:
   eta: 0.0
 train:
   optim:
-    optimizer: adam
+    optimizer: adamw
     lr: 0.0003
-    weight_decay: 0.0
-    decay_every: 0
-    decay_factor: 1.0
-    grad_clip: 1.0
+    weight_decay: 0.0001
+    decay_every: 225000
+    decay_factor: 0.0333333
+    grad_clip: 0.0
+    clip_per_network: true
   intermediate_supervision: true
+  loss: per_joint_l2
   max_epochs: 16
   max_steps: -1
   precision: bf16-mixed
   seed: 0
+  compile: false
+  checkpoint_every_n_steps: 0
 eval:
-  every_n_epochs: 3
+  every_n_epochs: 16
   batch_windows: 64
   seed: 1234
   max_sequences: 0
