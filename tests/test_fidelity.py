@@ -76,19 +76,26 @@ def test_roughness_of_known_signals():
     assert roughness((frames[:50] ** 2)[:, None].double()) == pytest.approx(0.0, abs=1e-12)
 
 
-def test_coarse_roughness_on_the_shipped_pair(prepared_cache):
-    """The shipped pair denoising pure noise (k = 999): both coarse outputs are rougher than
-    the truth, and SP's TFP head is smoother than AP's (its whole output comes from f_T)."""
+@pytest.mark.parametrize("run", ["had_cmu", "had_default"])
+def test_coarse_roughness_on_the_shipped_pairs(run, prepared_cache):
+    """A shipped pair denoising pure noise (k = 999) on two CMU val takes. had_cmu (TFP's dense
+    map over time, ``time_mlp``): both coarse outputs are rougher than the truth, SP's less so.
+    had_default (``interp_mlp``, the default): SP's coarse output is smoother than the truth
+    and AP's stays rough (measured 0.89 / 1.87 / 2.71): the paper's smooth/accurate split."""
     from had_lightning.data.dataset import MotionCache
     from had_lightning.evaluation.roughness import coarse_roughness
     from had_lightning.training.run import load_module
 
-    module = load_module(Path(__file__).resolve().parents[1] / "pretrained" / "had_cmu" / "checkpoints" / "best.ckpt")
+    module = load_module(Path(__file__).resolve().parents[1] / "pretrained" / run / "checkpoints" / "best.ckpt")
     rows = coarse_roughness(module, MotionCache(prepared_cache).split_features("val")[:2], steps=(999,))
     by = {r.network: r for r in rows}
     assert set(by) == {"han_sp", "han_ap"}
-    assert by["han_sp"].truth == by["han_ap"].truth
-    assert by["han_ap"].coarse > by["han_sp"].coarse > by["han_sp"].truth
+    sp, ap = by["han_sp"], by["han_ap"]
+    assert sp.truth == ap.truth
+    if run == "had_cmu":
+        assert ap.coarse > sp.coarse > sp.truth
+    else:
+        assert sp.coarse < sp.truth < ap.coarse and ap.coarse > 2 * sp.coarse
 
 
 def test_a_config_stored_before_a_default_changed_means_the_former_default():
