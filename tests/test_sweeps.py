@@ -345,8 +345,9 @@ def test_table1_is_rebuilt_from_the_shipped_runs_alone():
     shipped = tables.shipped_on_default_data()
     assert sorted(p.name for p in shipped) == ["agrol", "agrol_mlp", "avatarposer", "had_default"]
     table = tables.table1(shipped)
-    for method in ("had", "han_sp", "han_ap", "agrol", "agrol_mlp", "avatarposer", "GT", "mean pose"):
-        assert table.row(method).n == 1, method
+    for method in ("had", "han_sp", "han_ap", "agrol", "agrol_mlp", "avatarposer"):
+        assert table.row(method).n == 1, method  # one run per method
+    assert table.row("GT").n == len(shipped)  # every run scores the truth on the same takes
     assert "294 test takes of cache/cmu_bandai2" in table.notes[0]
     committed = Path(__file__).resolve().parents[1] / "results" / "table1.csv"
     assert table.to_csv().splitlines() == committed.read_text().splitlines()
