@@ -1,7 +1,8 @@
 # Table 2: HAN's components (LSM, IFE, TFP, HMR; SP/AP heads) and intermediate supervision.
 # One HAN per trial at the main job's CPU sizes (config.py), three training seeds per row,
-# each 6 epochs (384 steps; `make fit`'s pair has 16): 27 trainings, 32 min with --workers 2
-# on 2 cores (measured 2026-12-14; RESULTS.md).
+# each 16 epochs (1024 steps; `make fit`'s pair has 32) on the default 4 h data (CMU +
+# bandai2): 27 trainings with --workers 2 on 2 cores (RESULTS.md, session 6, says how long).
+# The CMU-only table of session 3 (results/cmu_384/) trained 6 epochs (384 steps).
 # The rows are models/han.py's table2_variants() (tests/test_sweeps.py checks they agree);
 # "w/o IS" trains on L_final alone (Eq. 16). The objective is val MPJPE at the best
 # checkpoint; the table reads the test split.
@@ -12,7 +13,7 @@ metric: mpjpe
 direction: minimize
 sampler: grid
 seeds: [0, 1, 2]
-overrides: [trainer.enable_progress_bar=false, train.max_epochs=6, eval.every_n_epochs=3]
+overrides: [trainer.enable_progress_bar=false, train.max_epochs=16, eval.every_n_epochs=4]
 space:
   row:
     lsm: [method=han_sp, han.head=sp, han.ife=false, han.tfp=false, han.hmr=false]
