@@ -143,3 +143,28 @@ def test_count_flops_counts_a_linear_and_attention():
     projections = 2 * 2 * 5 * (4 * 16 * 16 + 2 * 16 * 32)  # q, k, v, out and the FFN
     assert flops >= projections  # the fused fast path would count 0
     assert torch.backends.mha.get_fastpath_enabled()  # restored
+
+
+def test_operating_points_time_both_methods_in_each_backend():
+    # Every backend gets its own AGRoL row and its HAD rows are ratios to that one; the
+    # ONNX Runtime path samples the same poses as eager fp32 (same noise per window).
+    from had_lightning.bench.operating import operating_points
+    from had_lightning.bench.pareto import batch_predictor
+    from had_lightning.bench.sampling import build_modules, random_sparse, size_config
+
+    cfg = size_config("tiny")
+    rows = operating_points(cfg, (2,), batch=2, rounds=1, fast="bf16", had_checkpoint=None, agrol_checkpoint=None,
+                            cache=None, backends=("eager_fp32", "onnxruntime"))
+    assert [(r["backend"], r["method"]) for r in rows] == [
+        ("eager_fp32", "had"), ("eager_fp32", "agrol"), ("onnxruntime", "had"), ("onnxruntime", "agrol")]
+    for had, agrol in (rows[0:2], rows[2:4]):
+        assert agrol["vs_agrol"] == 1.0 and had["network_calls"] == 3
+        assert had["vs_agrol"] == pytest.approx(had["ms_per_pose"] / agrol["ms_per_pose"], rel=1e-9)
+    with pytest.raises(ValueError, match="unknown backend 'tensorrt'"):
+        operating_points(cfg, (2,), 1, 1, "bf16", None, None, None, backends=("tensorrt",))
+    had = build_modules(cfg)["had"]
+    sparse = random_sparse(3, cfg.data.window)
+    eager = batch_predictor(had, "had", 2, "eager")(sparse)
+    ort = batch_predictor(had, "had", 2, "onnxruntime")(sparse)
+    assert eager.shape == (3, cfg.data.window, 132)
+    assert torch.allclose(ort, eager, atol=1e-4), (ort - eager).abs().max()

@@ -6,6 +6,7 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import pytest
 import torch
 
 from had_lightning.cli import main as cli_main
@@ -59,3 +60,28 @@ def test_a_run_that_saw_bandai2_ships_with_the_non_commercial_term(tmp_path):
     assert cli_main(["ship", "--run", str(run), "--out", str(out)]) == 0
     note = (out / "DATA.md").read_text()
     assert "CC BY-NC 4.0" in note and "non-commercial" in note and "arXiv:2306.08861" in note
+
+
+def test_ship_test_scores_the_shipped_folder_as_test_run_would(tmp_path, mocap_root):
+    # One CMU take prepared on its own as a test folder: `ship --test` writes the shipped
+    # folder's metrics.json, and `test --run OUT` on the same folder gives those numbers.
+    import json
+
+    from had_lightning.data.cache import prepare
+    from had_lightning.data.splits import SplitSpec
+
+    source = tmp_path / "mine"
+    source.mkdir()
+    (source / "04.bvh").symlink_to(mocap_root / "cmu" / "bvh" / "daz" / "martial" / "04.bvh")
+    folder = tmp_path / "folder"
+    assert prepare([source], folder, SplitSpec(default="test"), progress=False).usable
+    out = tmp_path / "shipped"
+    assert cli_main(["ship", "--run", str(_fake_run(tmp_path)), "--out", str(out), "--test", "--cache", str(folder),
+                     "sampler.steps=2"]) == 0
+    shipped = json.loads((out / "metrics.json").read_text())
+    assert {"had", "GT"} <= set(shipped) and (out / "metrics.md").exists()
+    assert cli_main(["test", "--run", str(out), "--cache", str(folder), "--method", "had", "--quiet",
+                     "--out", str(tmp_path / "again")]) == 0
+    again = json.loads((tmp_path / "again" / "metrics.json").read_text())
+    assert again["had"] == pytest.approx(shipped["had"], abs=1e-6)
+    assert 1.0 < shipped["had"]["mpjpe"] < 60.0  # cm: a trained pair on a real take, not a unit slip

@@ -65,23 +65,25 @@ class NoiseMode(str, Enum):
 # --- Predictors ------------------------------------------------------------------------
 
 
-def module_sampler(module, name: str, backend: Backend | str = Backend.eager) -> tuple[dict[str, Callable], SamplerConfig]:
-    """The denoisers and sampler settings ``MotionModule.predictor(name)`` runs (diffusion
-    only), the networks run by ``backend`` (``apps.backends``)."""
-    keys, sampler = module.sampling_plan(name)
+def module_sampler(module, name: str, backend: Backend | str = Backend.eager, sampler: SamplerConfig | None = None
+                   ) -> tuple[dict[str, Callable], SamplerConfig]:
+    """The denoisers and sampler settings ``MotionModule.predictor(name, sampler)`` runs
+    (diffusion only; ``sampler`` default: the run's), the networks run by ``backend``
+    (``apps.backends``)."""
+    keys, sampler = module.sampling_plan(name, sampler)
     if resolve(backend) is Backend.onnxruntime:
         return ort_denoisers(module, keys), sampler
     return {k: _x0_denoiser(module.networks[v]) for k, v in keys.items()}, sampler
 
 
 def sampler_predictor(module, name: str, noise: NoiseMode = NoiseMode.fixed, seed: int | None = None,
-                      backend: Backend | str = Backend.eager) -> Predictor:
+                      backend: Backend | str = Backend.eager, sampler: SamplerConfig | None = None) -> Predictor:
     """(B, N, 54) -> real 6D (B, N, 132) for method ``name``, with ``noise``'s seeding, the
-    networks run by ``backend``."""
+    networks run by ``backend``, sampled with ``sampler`` (default: the run's settings)."""
     eager = resolve(backend) is Backend.eager
     if not module.is_diffusion or (NoiseMode(noise) is NoiseMode.per_window and eager):
-        return module.predictor(name, seed=seed)
-    denoisers, sampler = module_sampler(module, name, backend)
+        return module.predictor(name, sampler=sampler, seed=seed)
+    denoisers, sampler = module_sampler(module, name, backend, sampler)
     seed = module.cfg.eval.seed if seed is None else seed
     per_window = NoiseMode(noise) is NoiseMode.per_window
 

@@ -3,9 +3,18 @@
 
 The cost is timed on random weights at the bench's size (the cost of a network does not
 depend on its weights), HAD at each R and AGRoL at its own 5 steps interleaved in the same
-rounds, in the bench's fast precision. The accuracy of each R comes from a trained HAD
-checkpoint on the val split (the sampler's steps are a test-time choice: no retraining),
-and AGRoL's from a trained AGRoL checkpoint when one is given.
+rounds. Each backend runs both methods the same way (the ratio is the figure, issue 14):
+
+- ``eager_bf16``: PyTorch under bf16 autocast (the bench's fast precision, the default);
+- ``eager_fp32``: PyTorch, fp32 (what every table is computed with);
+- ``compiled_bf16``: ``torch.compile`` (inductor fuses the element-wise chains), bf16;
+- ``onnxruntime``: each network's x0 denoiser through ONNX Runtime on one thread (its
+  fused LayerNorm and element-wise kernels), fp32, the same sampler loop around it.
+
+The accuracy of each R comes from a trained HAD checkpoint on the val split, sampled in
+fp32 eager (the sampler's steps are a test-time choice: no retraining; the backends agree
+to ~1e-6, ``tests/test_apps_onnx.py``), and AGRoL's from a trained AGRoL checkpoint when
+one is given.
 """
 
 from __future__ import annotations
@@ -17,8 +26,13 @@ import torch
 
 from ..config import ExperimentConfig
 from ..diffusion import denoiser_calls
+from .pareto import batch_predictor
 from .sampling import build_modules, random_sparse
 from .timing import interleaved
+
+#: Offline backends: name -> (``pareto.Backend``, precision).
+BACKENDS = {"eager_bf16": ("eager", "bf16"), "eager_fp32": ("eager", "fp32"),
+            "compiled_bf16": ("compiled", "bf16"), "onnxruntime": ("onnxruntime", "fp32")}
 
 
 @dataclass
@@ -27,9 +41,10 @@ class OperatingPoint:
     steps: int  # R
     network_calls: int  # per window
     ms_per_pose: float
-    vs_agrol: float  # ms_per_pose / AGRoL's (timed in the same rounds)
+    vs_agrol: float  # ms_per_pose / AGRoL's in the same backend (timed in the same rounds)
     val_mpjpe: float | None  # cm, on the checkpoint's val takes (None: no checkpoint)
     val_jitter: float | None  # 10² m/s³
+    backend: str = "eager_bf16"  # a key of BACKENDS
 
 
 def _val_scorer(checkpoint: str | Path | None, cache: str | Path | None, max_sequences: int):
@@ -59,28 +74,35 @@ def _val_scorer(checkpoint: str | Path | None, cache: str | Path | None, max_seq
 
 def operating_points(cfg: ExperimentConfig, steps: tuple[int, ...], batch: int, rounds: int, fast: str,
                      had_checkpoint: str | Path | None, agrol_checkpoint: str | Path | None, cache: str | Path | None,
-                     max_sequences: int = 0) -> list[dict]:
-    """HAD at each of ``steps`` and AGRoL, as OperatingPoint dicts (AGRoL last)."""
+                     max_sequences: int = 0, backends: tuple[str, ...] | None = None) -> list[dict]:
+    """HAD at each of ``steps`` and AGRoL, as OperatingPoint dicts, per backend (AGRoL last in
+    each). ``backends``: keys of BACKENDS (default: eager at the ``fast`` precision)."""
+    backends = backends or (f"eager_{fast}",)
+    unknown = [b for b in backends if b not in BACKENDS]
+    if unknown:
+        raise ValueError(f"unknown backend {unknown[0]!r} (one of {', '.join(BACKENDS)})")
     modules = build_modules(cfg)
     had, agrol = modules["had"], modules["agrol"]
     sparse = random_sparse(batch, cfg.data.window)
-    calls = {f"had_R{r}": had.predictor("had", sampler=replace(had.cfg.sampler, steps=r), precision=fast) for r in steps}
-    calls["agrol"] = agrol.predictor("agrol", precision=fast)
+    calls = {}
+    for b in backends:
+        kind, precision = BACKENDS[b]
+        calls |= {(b, r): batch_predictor(had, "had", r, kind, precision) for r in steps}
+        calls[(b, "agrol")] = batch_predictor(agrol, "agrol", None, kind, precision)
     timings = interleaved({k: (lambda f=f: f(sparse)) for k, f in calls.items()}, rounds=rounds)
-    poses = batch * cfg.data.window
-    agrol_ms = timings["agrol"].median / poses * 1e3
-    rows = []
-    score_had = _val_scorer(had_checkpoint, cache, max_sequences)
-    for r in steps:
-        ms = timings[f"had_R{r}"].median / poses * 1e3
-        acc = score_had("had", r) if score_had else {}
-        calls_r = denoiser_calls(had.sampling_plan("had", replace(had.cfg.sampler, steps=r))[1])
-        rows.append(OperatingPoint("had", r, calls_r, ms, ms / agrol_ms, acc.get("mpjpe"), acc.get("jitter")))
-    score_agrol = _val_scorer(agrol_checkpoint, cache, max_sequences)
-    acc = score_agrol("agrol", None) if score_agrol else {}
+    ms = {k: t.median / (batch * cfg.data.window) * 1e3 for k, t in timings.items()}
+    score_had, score_agrol = _val_scorer(had_checkpoint, cache, max_sequences), _val_scorer(agrol_checkpoint, cache, max_sequences)
+    had_acc = {r: score_had("had", r) if score_had else {} for r in steps}
+    agrol_acc = score_agrol("agrol", None) if score_agrol else {}
     agrol_plan = agrol.sampling_plan("agrol")[1]
-    rows.append(OperatingPoint("agrol", agrol_plan.steps, denoiser_calls(agrol_plan), agrol_ms, 1.0,
-                               acc.get("mpjpe"), acc.get("jitter")))
+    rows = []
+    for b in backends:
+        for r in steps:
+            calls_r = denoiser_calls(had.sampling_plan("had", replace(had.cfg.sampler, steps=r))[1])
+            rows.append(OperatingPoint("had", r, calls_r, ms[(b, r)], ms[(b, r)] / ms[(b, "agrol")],
+                                       had_acc[r].get("mpjpe"), had_acc[r].get("jitter"), b))
+        rows.append(OperatingPoint("agrol", agrol_plan.steps, denoiser_calls(agrol_plan), ms[(b, "agrol")], 1.0,
+                                   agrol_acc.get("mpjpe"), agrol_acc.get("jitter"), b))
     return [asdict(r) for r in rows]
 
 
@@ -98,6 +120,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--had", default="pretrained/had_default/checkpoints/best.ckpt", help="HAD checkpoint")
     parser.add_argument("--agrol", default="pretrained/agrol/checkpoints/best.ckpt", help="AGRoL checkpoint")
     parser.add_argument("--steps", default="8,5,4,3,2", help="HAD's sampler steps R to try")
+    parser.add_argument("--backends", default="eager_bf16",
+                        help=f"comma-separated, each timed for both methods: {', '.join(BACKENDS)}")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--rounds", type=int, default=7)
     parser.add_argument("--out", help="write the rows as JSON here")
@@ -105,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     with torch_threads(args.threads):
         rows = operating_points(load_config(), tuple(int(s) for s in args.steps.split(",")), batch=16,
                                 rounds=args.rounds, fast="bf16", had_checkpoint=args.had, agrol_checkpoint=args.agrol,
-                                cache=None)
+                                cache=None, backends=tuple(args.backends.split(",")))
     for row in rows:
         print(json.dumps(row))
     if args.out:

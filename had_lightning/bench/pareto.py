@@ -23,10 +23,8 @@ from typing import Callable
 
 import torch
 
-from ..diffusion import composite_sample
-from ..geometry import MOTION_DIM
 from ..threads import torch_threads
-from ..training.module import MotionModule, window_generators
+from ..training.module import MotionModule
 from .flops import count_flops
 from .sampling import random_sparse
 from .timing import repeated
@@ -50,26 +48,26 @@ class LatencyPoint:
     gflops: float  # achieved: gflop_per_frame / p50
 
 
+def batch_predictor(module: MotionModule, method: str, steps: int | None, backend: Backend | str,
+                    precision: str = "fp32") -> Callable[[torch.Tensor], torch.Tensor]:
+    """sparse (B, N, 54) -> real 6D (B, N, 132): ``method`` sampled with R = ``steps`` (None:
+    the run's; AGRoL keeps its own 5), each window with its own noise as in evaluation, the
+    networks run by ``backend`` (``precision`` applies to eager and compiled; ONNX Runtime
+    runs fp32)."""
+    backend = Backend(backend)
+    sampler = module.cfg.sampler if steps is None else replace(module.cfg.sampler, steps=steps)
+    if backend is not Backend.onnxruntime:
+        return module.predictor(method, sampler=sampler, compiled=backend is Backend.compiled, precision=precision)
+    from ..apps.online import NoiseMode, sampler_predictor
+
+    return sampler_predictor(module, method, NoiseMode.per_window, backend="onnxruntime", sampler=sampler)
+
+
 def frame_predictor(module: MotionModule, method: str, steps: int, backend: Backend | str
                     ) -> Callable[[torch.Tensor], torch.Tensor]:
-    """window (N, 54), newest frame last -> the newest frame's pose (132,) in real 6D."""
-    backend = Backend(backend)
-    sampler = replace(module.cfg.sampler, steps=steps)
-    if backend is not Backend.onnxruntime:
-        predict = module.predictor(method, sampler=sampler, compiled=backend is Backend.compiled)
-        return lambda window: predict(window[None])[0, -1]
-    from ..apps.backends import ort_denoisers
-
-    keys, plan = module.sampling_plan(method, sampler)
-    denoisers = ort_denoisers(module, keys)
-
-    def predict_ort(window: torch.Tensor) -> torch.Tensor:
-        with torch.inference_mode():
-            sparse = window[None]
-            x0 = composite_sample(denoisers, sparse, module.schedule, plan, window_generators(sparse, module.cfg.eval.seed),
-                                  motion_dim=MOTION_DIM, upper_mask=module.upper_mask)
-        return (x0 * module.std + module.mean)[0, -1]
-    return predict_ort
+    """window (N, 54), newest frame last -> the newest frame's pose (132,) in real 6D (fp32)."""
+    predict = batch_predictor(module, method, steps, backend)
+    return lambda window: predict(window[None])[0, -1]
 
 
 def latency_point(module: MotionModule, method: str, steps: int, backend: Backend | str, frames: int) -> LatencyPoint:

@@ -104,12 +104,12 @@ def render(result: dict) -> str:
     if "operating_points" in result:
         lines += ["", f"Offline operating points ({fast}; accuracy: the checkpoint on its val takes, "
                   "'-' without one):", "",
-                  "| method | R | network calls | ms / pose | vs AGRoL | val MPJPE | val jitter |",
-                  "|---|---:|---:|---:|---:|---:|---:|"]
+                  "| method | backend | R | network calls | ms / pose | vs AGRoL | val MPJPE | val jitter |",
+                  "|---|---|---:|---:|---:|---:|---:|---:|"]
         for row in result["operating_points"]:
             acc = [_f(row['val_mpjpe'], 2) if row['val_mpjpe'] is not None else "-",
                    _f(row['val_jitter'], 2) if row['val_jitter'] is not None else "-"]
-            lines.append(f"| {row['method']} | {row['steps']} | {row['network_calls']} | {_f(row['ms_per_pose'], 4)} "
+            lines.append(f"| {row['method']} | {row.get('backend', 'eager_' + fast)} | {row['steps']} | {row['network_calls']} | {_f(row['ms_per_pose'], 4)} "
                          f"| **{row['vs_agrol']:.2f}** | {acc[0]} | {acc[1]} |")
     if "online_frontier" in result:
         lines += ["", "Online, one new frame, 1 thread, by run (window N), steps R and backend:", "",
