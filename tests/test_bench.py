@@ -53,6 +53,15 @@ def test_bench_json_has_every_model_with_consistent_numbers(quick):
     # HAD runs both HANs: twice the parameters of HAN-SP alone, and more FLOPs per pose
     assert entry["had"]["params"] == 2 * entry["han_sp"]["params"]
     assert entry["had"]["gflop_per_pose"] > entry["han_sp"]["gflop_per_pose"] > 0
+    # the kernel swaps: each speed-up is the ratio of its own two timings
+    kernels = result["kernels"]
+    for tag in ("fp32", "bf16"):
+        up = kernels[f"tfp_up_{tag}"]
+        assert up["speedup"] == pytest.approx(up["interpolate_first_ms"] / up["linear_first_ms"], rel=1e-9)
+        assert up["train_speedup"] == pytest.approx(up["train_interpolate_first_ms"] / up["train_linear_first_ms"],
+                                                    rel=1e-9)
+    han = kernels["han_tfp_up"]
+    assert han["train_speedup"] == pytest.approx(han["train_before_ms"] / han["train_after_ms"], rel=1e-9)
 
 
 def test_bench_json_online_training_and_table(quick):
@@ -154,12 +163,14 @@ def test_operating_points_time_both_methods_in_each_backend():
 
     cfg = size_config("tiny")
     rows = operating_points(cfg, (2,), batch=2, rounds=1, fast="bf16", had_checkpoint=None, agrol_checkpoint=None,
-                            cache=None, backends=("eager_fp32", "onnxruntime"))
+                            cache=None, backends=("eager_fp32", "onnxruntime"), extra=(("amr_only", 2),))
     assert [(r["backend"], r["method"]) for r in rows] == [
-        ("eager_fp32", "had"), ("eager_fp32", "agrol"), ("onnxruntime", "had"), ("onnxruntime", "agrol")]
-    for had, agrol in (rows[0:2], rows[2:4]):
-        assert agrol["vs_agrol"] == 1.0 and had["network_calls"] == 3
-        assert had["vs_agrol"] == pytest.approx(had["ms_per_pose"] / agrol["ms_per_pose"], rel=1e-9)
+        ("eager_fp32", "had"), ("eager_fp32", "amr_only"), ("eager_fp32", "agrol"),
+        ("onnxruntime", "had"), ("onnxruntime", "amr_only"), ("onnxruntime", "agrol")]
+    for had, amr, agrol in (rows[0:3], rows[3:6]):
+        assert agrol["vs_agrol"] == 1.0 and had["network_calls"] == 3 and amr["network_calls"] == 2
+        for row in (had, amr):
+            assert row["vs_agrol"] == pytest.approx(row["ms_per_pose"] / agrol["ms_per_pose"], rel=1e-9)
     with pytest.raises(ValueError, match="unknown backend 'tensorrt'"):
         operating_points(cfg, (2,), 1, 1, "bf16", None, None, None, backends=("tensorrt",))
     had = build_modules(cfg)["had"]

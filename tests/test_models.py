@@ -163,11 +163,42 @@ def test_tfp_interp_upsampling_is_linear_interpolation_then_a_per_frame_mlp():
     ramp = torch.linspace(0, 1, 5)[None, :, None].expand(B, 5, SMALL.latent_dim)
     expected = torch.nn.functional.interpolate(ramp.transpose(1, 2), size=N, mode="linear").transpose(1, 2)
     assert torch.allclose(tfp._up(up, ramp), up(expected), atol=1e-6)
+    # Up runs its first Linear before the interpolation (they commute): the same map on any input
+    noisy = torch.randn(B, 5, SMALL.latent_dim)
+    expected = torch.nn.functional.interpolate(noisy.transpose(1, 2), size=N, mode="linear").transpose(1, 2)
+    assert torch.allclose(tfp._up(up, noisy), up(expected), atol=1e-5)
+    with torch.autocast("cpu", torch.bfloat16):  # under bf16 it stays that map to bf16 rounding
+        assert torch.allclose(tfp._up(up, noisy).float(), up(expected).float(), atol=0.05)
     # time_mlp mixes every low-rate frame into every output frame; interp_mlp only neighbours
     probe = ramp.clone()
     probe[:, 0] += 1.0
     changed = (tfp._up(up, probe) - tfp._up(up, ramp)).abs().amax(dim=(0, 2)) > 1e-7
     assert changed[:3].all() and not changed[-3:].any()
+
+
+def test_a_han_with_the_linear_first_up_is_the_han_with_interpolate_first():
+    """The speed swap in TFP's Up (bench.kernels) changes no number: the whole network's
+    output and its gradients equal the interpolate-first Up's, fp32, same weights."""
+    import copy
+    import types
+
+    from had_lightning.bench.kernels import _interpolate_first_up
+
+    torch.manual_seed(0)
+    cfg = replace(SMALL, tfp_upsample=TFPUpsample.interp_mlp, frames=30)
+    fast = HAN(cfg)
+    slow = copy.deepcopy(fast)
+    slow.tfp._up = types.MethodType(_interpolate_first_up, slow.tfp)
+    x, c = torch.randn(B, 30, MOTION_DIM), torch.randn(B, 30, SPARSE_DIM)
+    t = torch.randint(0, 1000, (B,))
+    outs = []
+    for net in (fast, slow):
+        out = net(x, t, c)
+        (out.final.square().mean() + out.coarse.square().mean()).backward()
+        outs.append((out.final.detach(), [p.grad.clone() for p in net.parameters()]))
+    assert torch.allclose(outs[0][0], outs[1][0], atol=1e-5)
+    for a, b in zip(outs[0][1], outs[1][1]):
+        assert torch.allclose(a, b, atol=1e-5, rtol=1e-4)
 
 
 def test_hmr_without_partition_refines_the_whole_body_at_once():

@@ -37,7 +37,7 @@ BACKENDS = {"eager_bf16": ("eager", "bf16"), "eager_fp32": ("eager", "fp32"),
 
 @dataclass
 class OperatingPoint:
-    method: str  # "had" or "agrol"
+    method: str  # "had" (or another sampler of the pair: "amr_only", "pmr_only") or "agrol"
     steps: int  # R
     network_calls: int  # per window
     ms_per_pose: float
@@ -74,34 +74,38 @@ def _val_scorer(checkpoint: str | Path | None, cache: str | Path | None, max_seq
 
 def operating_points(cfg: ExperimentConfig, steps: tuple[int, ...], batch: int, rounds: int, fast: str,
                      had_checkpoint: str | Path | None, agrol_checkpoint: str | Path | None, cache: str | Path | None,
-                     max_sequences: int = 0, backends: tuple[str, ...] | None = None) -> list[dict]:
-    """HAD at each of ``steps`` and AGRoL, as OperatingPoint dicts, per backend (AGRoL last in
-    each). ``backends``: keys of BACKENDS (default: eager at the ``fast`` precision)."""
+                     max_sequences: int = 0, backends: tuple[str, ...] | None = None,
+                     extra: tuple[tuple[str, int], ...] = ()) -> list[dict]:
+    """HAD at each of ``steps``, then each ``extra`` (method of the pair, R), e.g.
+    ("amr_only", 5): Table 3's sampler without PMR), and AGRoL, as OperatingPoint dicts, per
+    backend (AGRoL last in each). ``backends``: keys of BACKENDS (default: eager at ``fast``)."""
     backends = backends or (f"eager_{fast}",)
     unknown = [b for b in backends if b not in BACKENDS]
     if unknown:
         raise ValueError(f"unknown backend {unknown[0]!r} (one of {', '.join(BACKENDS)})")
     modules = build_modules(cfg)
     had, agrol = modules["had"], modules["agrol"]
+    points = [("had", r) for r in steps] + list(extra)
     sparse = random_sparse(batch, cfg.data.window)
     calls = {}
     for b in backends:
         kind, precision = BACKENDS[b]
-        calls |= {(b, r): batch_predictor(had, "had", r, kind, precision) for r in steps}
-        calls[(b, "agrol")] = batch_predictor(agrol, "agrol", None, kind, precision)
+        calls |= {(b, m, r): batch_predictor(had, m, r, kind, precision) for m, r in points}
+        calls[(b, "agrol", 5)] = batch_predictor(agrol, "agrol", None, kind, precision)
     timings = interleaved({k: (lambda f=f: f(sparse)) for k, f in calls.items()}, rounds=rounds)
     ms = {k: t.median / (batch * cfg.data.window) * 1e3 for k, t in timings.items()}
     score_had, score_agrol = _val_scorer(had_checkpoint, cache, max_sequences), _val_scorer(agrol_checkpoint, cache, max_sequences)
-    had_acc = {r: score_had("had", r) if score_had else {} for r in steps}
+    had_acc = {(m, r): score_had(m, r) if score_had else {} for m, r in points}
     agrol_acc = score_agrol("agrol", None) if score_agrol else {}
     agrol_plan = agrol.sampling_plan("agrol")[1]
     rows = []
     for b in backends:
-        for r in steps:
-            calls_r = denoiser_calls(had.sampling_plan("had", replace(had.cfg.sampler, steps=r))[1])
-            rows.append(OperatingPoint("had", r, calls_r, ms[(b, r)], ms[(b, r)] / ms[(b, "agrol")],
-                                       had_acc[r].get("mpjpe"), had_acc[r].get("jitter"), b))
-        rows.append(OperatingPoint("agrol", agrol_plan.steps, denoiser_calls(agrol_plan), ms[(b, "agrol")], 1.0,
+        base = ms[(b, "agrol", 5)]
+        for m, r in points:
+            calls_r = denoiser_calls(had.sampling_plan(m, replace(had.cfg.sampler, steps=r))[1])
+            rows.append(OperatingPoint(m, r, calls_r, ms[(b, m, r)], ms[(b, m, r)] / base,
+                                       had_acc[(m, r)].get("mpjpe"), had_acc[(m, r)].get("jitter"), b))
+        rows.append(OperatingPoint("agrol", agrol_plan.steps, denoiser_calls(agrol_plan), base, 1.0,
                                    agrol_acc.get("mpjpe"), agrol_acc.get("jitter"), b))
     return [asdict(r) for r in rows]
 
@@ -120,6 +124,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--had", default="pretrained/had_default/checkpoints/best.ckpt", help="HAD checkpoint")
     parser.add_argument("--agrol", default="pretrained/agrol/checkpoints/best.ckpt", help="AGRoL checkpoint")
     parser.add_argument("--steps", default="8,5,4,3,2", help="HAD's sampler steps R to try")
+    parser.add_argument("--extra", default="", help="more points of the pair as METHOD:R, comma-separated, "
+                                                    "e.g. amr_only:5 (Table 3's sampler without PMR)")
     parser.add_argument("--backends", default="eager_bf16",
                         help=f"comma-separated, each timed for both methods: {', '.join(BACKENDS)}")
     parser.add_argument("--threads", type=int, default=1)
@@ -129,7 +135,8 @@ def main(argv: list[str] | None = None) -> int:
     with torch_threads(args.threads):
         rows = operating_points(load_config(), tuple(int(s) for s in args.steps.split(",")), batch=16,
                                 rounds=args.rounds, fast="bf16", had_checkpoint=args.had, agrol_checkpoint=args.agrol,
-                                cache=None, backends=tuple(args.backends.split(",")))
+                                cache=None, backends=tuple(args.backends.split(",")),
+                                extra=tuple((m, int(r)) for m, r in (p.split(":") for p in args.extra.split(",") if p)))
     for row in rows:
         print(json.dumps(row))
     if args.out:

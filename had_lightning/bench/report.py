@@ -133,6 +133,14 @@ def render(result: dict) -> str:
             f"{_f(k[f'time_mix_{p}']['baddbmm_ms'], 2)} ms; re-order {p}: feature index "
             f"{_f(k[f'reorder_{p}']['feature_index_ms'], 2)} ms -> joint index_select "
             f"{_f(k[f'reorder_{p}']['joint_index_select_ms'], 2)} ms" for p in ("fp32", "bf16")) + "."]
+        if "tfp_up_bf16" in k:
+            lines += ["", "TFP's Up, interpolate first -> first Linear first (one scale, s = 2): " + "; ".join(
+                f"{p} {_f(k[f'tfp_up_{p}']['speedup'], 2)}x alone, {_f(k[f'tfp_up_{p}']['train_speedup'], 2)}x "
+                "forward + backward" for p in ("fp32", "bf16")) + "."]
+        if "han_tfp_up" in k:
+            h = k["han_tfp_up"]
+            lines += [f"A whole HAN with the new Up (bf16): one call {_f(h['call_speedup'], 2)}x, forward + backward "
+                      f"{_f(h['train_speedup'], 2)}x as fast as with the old."]
     acc = result.get("bf16_metrics", {})
     if "skipped" in acc:
         lines += ["", f"bf16 against fp32 metrics: skipped ({acc['skipped']})."]

@@ -94,7 +94,7 @@ def run_bench(options: BenchOptions, command: str = "python -m had_lightning ben
 def _run(options: BenchOptions, command: str) -> dict:
     from .accuracy import precision_effect
     from .compiled import compile_gain
-    from .kernels import kernel_swaps
+    from .kernels import han_tfp_swap, kernel_swaps, tfp_up_swap
     from .online import online_latencies
     from .pair import pair_against_two_calls
     from .peak import matmul_peaks
@@ -184,7 +184,9 @@ def _run(options: BenchOptions, command: str) -> dict:
         result["compile"] = compile_gain(cfg, batch, options.rounds, fast)
     if options.kernels:
         _log("kernel swaps")
-        result["kernels"] = kernel_swaps(batch, cfg.data.window, cfg.han.latent_dim, options.rounds)
+        result["kernels"] = kernel_swaps(batch, cfg.data.window, cfg.han.latent_dim, options.rounds) | \
+            tfp_up_swap(batch, cfg.data.window, cfg.han.latent_dim, options.rounds) | \
+            {"han_tfp_up": han_tfp_swap(cfg.han, batch, options.rounds)}
     if options.accuracy:
         _log("bf16 against fp32 on the checkpoint's val takes")
         result["bf16_metrics"] = precision_effect(options.checkpoint, options.cache, max_sequences=options.accuracy_takes)

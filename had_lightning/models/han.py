@@ -210,6 +210,9 @@ class TemporalFeaturePyramid(nn.Module):
         self.upsample = nn.ModuleList(
             nn.Sequential(nn.Linear(a, b), nn.SiLU(), nn.Linear(b, c)) for a, b, c in layers
         )
+        if self.mode is TFPUpsample.interp_mlp:  # Up's fixed interpolation, (N, ceil(N/s)) per scale
+            for m in lengths:
+                self.register_buffer(f"interp_{m}", interpolation_matrix(m, n), persistent=False)
 
     def forward(self, f: Tensor, emb: Tensor) -> Tensor:
         total = None
@@ -224,8 +227,23 @@ class TemporalFeaturePyramid(nn.Module):
         """(B, ceil(N/s), D) -> (B, N, D), by ``self.mode``."""
         if self.mode is TFPUpsample.time_mlp:
             return _time_mlp(mlp, low)
-        high = F.interpolate(low.transpose(1, 2), size=self.frames, mode="linear", align_corners=False)  # (B, D, N)
-        return mlp(high.transpose(1, 2))  # (B, N, D)
+        # mlp(interpolate(low)), computed as (SiLU, Linear) of interpolate(Linear(low)): the
+        # interpolation is over time and each row of its matrix sums to 1, so it commutes with
+        # the first per-frame Linear (bias included), which then runs on ceil(N/s) frames, not
+        # N. The interpolation is a (N, M) matmul in fp32 (its weights, multiples of M/N, are
+        # not bf16 numbers), equal to F.interpolate(mode="linear") to float rounding.
+        first, act, second = mlp
+        h = first(low)  # (B, M, D)
+        matrix = getattr(self, f"interp_{low.shape[1]}")  # (N, M)
+        with torch.autocast(h.device.type, enabled=False):
+            high = torch.bmm(matrix.expand(h.shape[0], -1, -1), h.float()).to(h.dtype)  # (B, N, D), back in h's dtype
+        return second(act(high))  # (B, N, D)
+
+
+def interpolation_matrix(m: int, n: int) -> Tensor:
+    """(n, m): W @ x (x: m frames) is ``F.interpolate(x, size=n, mode="linear",
+    align_corners=False)`` over time (rows sum to 1)."""
+    return F.interpolate(torch.eye(m)[None], size=n, mode="linear", align_corners=False)[0].T.contiguous()
 
 
 def _time_mlp(mlp: nn.Sequential, x: Tensor) -> Tensor:
