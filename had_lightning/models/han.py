@@ -88,14 +88,14 @@ class HANConfig:
     head: HeadKind = HeadKind.sp  # HAN-SP (m_s) or HAN-AP (m_a), Sec. 3.3
     # Not given in the paper: M. 4 residual blocks. With LSM's block, 3 TFP blocks on
     # shorter timelines and 3 half-width HMR blocks HAN has 11 blocks, near AGRoL's 12,
-    # but one pass is 0.75 of AGRoL's multiply-adds (747 M vs 990 M per 196-frame
-    # window). Kept modest on purpose: HAD calls a HAN 2*Rp+Ra = 10 times per window at
-    # R=8 (~1.5x AGRoL's 5 calls in compute), 6 times at R=5 (~0.9x). Eq. (4)'s skip is
-    # the block's own residual path (see IterativeFeatureEnhancement).
+    # but one pass is 0.90 of AGRoL's FLOPs (1.78 vs 1.98 GFLOP per 196-frame window,
+    # interp_mlp TFP). Kept modest on purpose: HAD calls a HAN 2*Rp+Ra = 10 times per
+    # window at R=8, 6 times at R=5, against AGRoL's 5 calls. Eq. (4)'s skip is the
+    # block's own residual path (see IterativeFeatureEnhancement).
     # Depth against AGRoL, compared at about equal parameters (issue 13): at the CPU sizes
-    # (config.cpu_han: D = 192, M = 2, HMR 96; cpu_agrol: 6 blocks of 256) one HAN has 1.13 M
-    # parameters and 0.275 GFLOP per 196-frame window, AGRoL 1.24 M and 0.356 GFLOP: 0.91x the
-    # parameters, 0.77x the FLOPs (bench/flops.count_flops). M = 4 would be ~1.36 M / 0.33 GFLOP.
+    # (config.cpu_han: D = 192, M = 2, HMR 96; cpu_agrol: 6 blocks of 256) one HAN has 1.20 M
+    # parameters and 0.287 GFLOP per 196-frame window, AGRoL 1.24 M and 0.356 GFLOP: 0.97x the
+    # parameters, 0.80x the FLOPs (bench/flops.count_flops, interp_mlp TFP; time_mlp: 1.13 M).
     ife_blocks: int = 4
     # Not given in the paper: S. Only coarser timelines (N/2, N/4, N/8 = 98, 49, 25 frames
     # at N=196): TFP is there to smooth (Table 2: jitter 8.62 -> 5.88), a scale of 1 would
