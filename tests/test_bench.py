@@ -94,6 +94,8 @@ def test_bench_json_online_training_and_table(quick):
     had2 = next(r for r in points if r["method"] == "had" and r["steps"] == 2)
     assert had2["network_calls"] == 2 * 1 + 1  # R = 2 at 25 % PMR: Rp = 1 (2 calls), Ra = 1
     assert result["had_vs_agrol_at"]["2"] == had2["vs_agrol"]
+    amr2 = next(r for r in points if r["method"] == "amr_only")
+    assert amr2["steps"] == 2 and amr2["network_calls"] == 2  # no PMR: one call a step
     frontier = result["online_frontier"]
     assert {r["backend"] for r in frontier} == {"eager", "onnxruntime"}
     for row in frontier:

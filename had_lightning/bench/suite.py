@@ -36,6 +36,8 @@ class BenchOptions:
     # Offline operating points: HAD at these R against AGRoL, (ms/pose, val MPJPE, jitter);
     # the accuracy from `checkpoint` (HAD) and `agrol_checkpoint` on their own val takes.
     operating_steps: tuple[int, ...] = (8, 5, 4)
+    # ... and these (method of the pair, R): the AMR-only sampler at AGRoL's 5 calls (RESULTS.md session 6)
+    operating_extra: tuple[tuple[str, int], ...] = (("amr_only", 5),)
     agrol_checkpoint: str = str(REPO_ROOT / "pretrained" / "agrol_cmu" / "checkpoints" / "best.ckpt")
     # Online latency frontier: these trained runs x online_steps x online_backends, 1 thread.
     online_runs: tuple[str, ...] = (str(REPO_ROOT / "pretrained" / "had_cmu"), str(REPO_ROOT / "pretrained" / "had_online"))
@@ -60,6 +62,7 @@ class BenchOptions:
         return cls(sizes=("tiny",), threads=1, rounds=2, peak_size=512, scaling_batches=(1, 4), online_frames=8,
                    training_steps=2, training_rounds=1, training_size="tiny", accuracy=False,
                    throughput_steps=2, throughput_methods=("agrol_mlp",), operating_steps=(2,),
+                   operating_extra=(("amr_only", 2),),
                    online_runs=(), online_steps=(2,), online_backends=("eager", "onnxruntime"), frontier_frames=4)
 
 
@@ -173,7 +176,7 @@ def _run(options: BenchOptions, command: str) -> dict:
         _log(f"offline operating points: HAD at R = {', '.join(map(str, options.operating_steps))} against AGRoL")
         result["operating_points"] = operating_points(
             cfg, options.operating_steps, batch, options.rounds, fast, options.checkpoint, options.agrol_checkpoint,
-            options.cache, options.accuracy_takes)
+            options.cache, options.accuracy_takes, extra=options.operating_extra)
         had_at = {row["steps"]: row for row in result["operating_points"] if row["method"] == "had"}
         result["had_vs_agrol_at"] = {str(r): row["vs_agrol"] for r, row in had_at.items()}
     if options.online_steps:
