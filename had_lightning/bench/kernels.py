@@ -51,6 +51,12 @@ def kernel_swaps(batch: int, frames: int, width: int, rounds: int) -> dict[str, 
     return out
 
 
+def _interpolate_first_up(tfp: TemporalFeaturePyramid, mlp: torch.nn.Sequential, low: torch.Tensor) -> torch.Tensor:
+    """TFP's Up as it was: F.interpolate to N frames, then the per-frame MLP."""
+    high = F.interpolate(low.transpose(1, 2), size=tfp.frames, mode="linear", align_corners=False)
+    return mlp(high.transpose(1, 2))
+
+
 def tfp_up_swap(batch: int, frames: int, width: int, rounds: int, scale: int = 2) -> dict[str, dict[str, float]]:
     """{"tfp_up_<fp32|bf16>": {"interpolate_first_ms", "linear_first_ms", "speedup", and the same
     three with "train_" for forward + backward}} for one TFP scale ``s`` at (batch, frames, width)."""
@@ -61,8 +67,7 @@ def tfp_up_swap(batch: int, frames: int, width: int, rounds: int, scale: int = 2
     low = torch.randn(batch, -(-frames // scale), width, requires_grad=True)
 
     def interpolate_first() -> torch.Tensor:  # what Up computed before
-        high = F.interpolate(low.transpose(1, 2), size=frames, mode="linear", align_corners=False)
-        return mlp(high.transpose(1, 2))
+        return _interpolate_first_up(tfp, mlp, low)
 
     def linear_first() -> torch.Tensor:
         return tfp._up(mlp, low)
@@ -85,12 +90,6 @@ def tfp_up_swap(batch: int, frames: int, width: int, rounds: int, scale: int = 2
                                 "speedup": ms["interpolate_first"] / ms["linear_first"],
                                 "train_speedup": ms["train_interpolate_first"] / ms["train_linear_first"]}
     return out
-
-
-def _interpolate_first_up(tfp: TemporalFeaturePyramid, mlp: torch.nn.Sequential, low: torch.Tensor) -> torch.Tensor:
-    """TFP's Up as it was: F.interpolate to N frames, then the per-frame MLP."""
-    high = F.interpolate(low.transpose(1, 2), size=tfp.frames, mode="linear", align_corners=False)
-    return mlp(high.transpose(1, 2))
 
 
 def han_tfp_swap(han_cfg: HANConfig, batch: int, rounds: int) -> dict[str, float]:

@@ -236,7 +236,7 @@ class TemporalFeaturePyramid(nn.Module):
         h = first(low)  # (B, M, D)
         matrix = getattr(self, f"interp_{low.shape[1]}")  # (N, M)
         with torch.autocast(h.device.type, enabled=False):
-            high = torch.bmm(matrix.expand(h.shape[0], -1, -1), h.float()).to(h.dtype)  # (B, N, D), back in h's dtype
+            high = torch.bmm(matrix.float().expand(h.shape[0], -1, -1), h.float()).to(h.dtype)  # (B, N, D), in h's dtype
         return second(act(high))  # (B, N, D)
 
 
