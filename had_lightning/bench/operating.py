@@ -86,24 +86,26 @@ def operating_points(cfg: ExperimentConfig, steps: tuple[int, ...], batch: int, 
     modules = build_modules(cfg)
     had, agrol = modules["had"], modules["agrol"]
     points = [("had", r) for r in steps] + list(extra)
+    network_calls = {(m, r): denoiser_calls(had.sampling_plan(m, replace(had.cfg.sampler, steps=r))[1])
+                     for m, r in points}
+    agrol_plan = agrol.sampling_plan("agrol")[1]
+    agrol_key = ("agrol", agrol_plan.steps)
     sparse = random_sparse(batch, cfg.data.window)
     calls = {}
     for b in backends:
         kind, precision = BACKENDS[b]
         calls |= {(b, m, r): batch_predictor(had, m, r, kind, precision) for m, r in points}
-        calls[(b, "agrol", 5)] = batch_predictor(agrol, "agrol", None, kind, precision)
+        calls[(b, *agrol_key)] = batch_predictor(agrol, "agrol", None, kind, precision)
     timings = interleaved({k: (lambda f=f: f(sparse)) for k, f in calls.items()}, rounds=rounds)
     ms = {k: t.median / (batch * cfg.data.window) * 1e3 for k, t in timings.items()}
     score_had, score_agrol = _val_scorer(had_checkpoint, cache, max_sequences), _val_scorer(agrol_checkpoint, cache, max_sequences)
     had_acc = {(m, r): score_had(m, r) if score_had else {} for m, r in points}
     agrol_acc = score_agrol("agrol", None) if score_agrol else {}
-    agrol_plan = agrol.sampling_plan("agrol")[1]
     rows = []
     for b in backends:
-        base = ms[(b, "agrol", 5)]
+        base = ms[(b, *agrol_key)]
         for m, r in points:
-            calls_r = denoiser_calls(had.sampling_plan(m, replace(had.cfg.sampler, steps=r))[1])
-            rows.append(OperatingPoint(m, r, calls_r, ms[(b, m, r)], ms[(b, m, r)] / base,
+            rows.append(OperatingPoint(m, r, network_calls[(m, r)], ms[(b, m, r)], ms[(b, m, r)] / base,
                                        had_acc[(m, r)].get("mpjpe"), had_acc[(m, r)].get("jitter"), b))
         rows.append(OperatingPoint("agrol", agrol_plan.steps, denoiser_calls(agrol_plan), base, 1.0,
                                    agrol_acc.get("mpjpe"), agrol_acc.get("jitter"), b))
