@@ -1,8 +1,8 @@
 # A leaner HAN pair for offline cost (issue 14 §2): the same method (LSM, IFE, TFP, HMR,
-# IS, PMR/AMR) at D = 128 with one IFE block and 64-wide HMR encoders, 1.35 M parameters
-# for the pair (AGRoL at the CPU size: 1.24 M). `bench`'s han_sizes timed this pair at 0.70
-# of the default pair's time per pose; whether it keeps HAD's accuracy at fewer sampler
-# steps is not measured yet: timed (bench, han_sizes) but not trained (RESULTS.md, session 6).
+# IS, PMR/AMR) at D = 128 with one IFE block and 64-wide HMR encoders, 1.25 M parameters
+# for the pair (AGRoL at the CPU size: 1.24 M). `bench`'s han_sizes (bench.json) timed this
+# pair at 0.69 of the default pair's time per pose; whether it keeps HAD's accuracy at fewer
+# sampler steps is not measured yet: timed but not trained (RESULTS.md, session 6).
 name: had_lean
 run_dir: runs/had_lean
 han: {latent_dim: 128, ife_blocks: 1, hmr_dim: 64}
