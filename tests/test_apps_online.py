@@ -174,3 +174,20 @@ def test_the_frame_after_a_gap_has_no_velocity(module, take):
     after = rows[40]
     assert torch.equal(after[45:54], torch.zeros(9, dtype=after.dtype))  # no jump over the missing 1/3 s
     assert not torch.equal(rows[41][45:54], torch.zeros(9, dtype=after.dtype))
+
+
+def test_the_hand_loss_skips_takes_too_short_for_its_second_after(module, take):
+    # A take with room for a window and the two seconds in all, but not for the two seconds
+    # after its middle (as many bandai2 takes are), is left out rather than read past its end.
+    from had_lightning.apps.online_eval import Take, hand_loss, long_enough
+
+    predictor = sampler_predictor(module, "had", NoiseMode.fixed)
+    span = 60  # frames: the default 1 s at 60 fps
+    frames = 2 * span + WINDOW + 32  # 200: a window and 2 s fit, but the middle is 100 frames from the end
+    assert not long_enough(frames, span, WINDOW) and long_enough(4 * span, span, WINDOW)
+    assert take.positions.shape[0] >= 4 * span
+    short = Take(take.name, take.positions[:frames], take.rotations[:frames], take.features, take.offsets)
+    with pytest.raises(ValueError, match=r"no take is long enough \(239 frames\)"):
+        hand_loss(predictor, [short], WINDOW)
+    result = hand_loss(predictor, [short, take], WINDOW)
+    assert result.takes == 1 and math.isfinite(result.after["lost_joint_pe"])

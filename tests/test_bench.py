@@ -101,6 +101,7 @@ def test_bench_json_online_training_and_table(quick):
     for row in frontier:
         assert 0 < row["p50_ms"] <= row["p99_ms"]
         assert row["gflops"] == pytest.approx(row["gflop_per_frame"] / (row["p50_ms"] / 1e3), rel=1e-6)
+        assert row["network_calls"] == 2 * row["pmr_steps"] + (row["steps"] - row["pmr_steps"])  # 2 Rp + Ra
     assert "Online, one new frame, 1 thread, by run" in printed
 
 
@@ -181,3 +182,39 @@ def test_operating_points_time_both_methods_in_each_backend():
     ort = batch_predictor(had, "had", 2, "onnxruntime")(sparse)
     assert eager.shape == (3, cfg.data.window, 132)
     assert torch.allclose(ort, eager, atol=1e-4), (ort - eager).abs().max()
+
+
+def test_operating_points_time_a_checkpoint_at_its_own_size(tmp_path_factory, prepared_cache, monkeypatch):
+    # A trained run of another size and window than the bench's (here the apps' tiny run,
+    # latent 32 and N = 48, against a bench at latent 16 and N = 32) is timed as itself and
+    # scored on its own val takes; AGRoL, given no checkpoint, at the bench's size.
+    from dataclasses import replace
+
+    import had_lightning.bench.operating as operating
+    from had_lightning.bench.sampling import size_config
+
+    from apps_support import WINDOW, tiny_run
+
+    run = tiny_run(tmp_path_factory, prepared_cache)
+    tiny = size_config("tiny")
+    cfg = replace(tiny, data=replace(tiny.data, window=32), han=replace(tiny.han, latent_dim=16),
+                  agrol=replace(tiny.agrol, latent_dim=16))
+    seen: dict[str, set] = {}
+    timed = operating.batch_predictor
+
+    def recording(module, method, steps, kind, precision):
+        predict = timed(module, method, steps, kind, precision)
+        latent = (module.cfg.agrol if method == "agrol" else module.cfg.han).latent_dim
+
+        def call(sparse):
+            seen.setdefault(method, set()).add((latent, tuple(sparse.shape)))
+            return predict(sparse)
+        return call
+
+    monkeypatch.setattr(operating, "batch_predictor", recording)
+    rows = operating.operating_points(cfg, (2,), batch=2, rounds=1, fast="bf16",
+                                      had_checkpoint=run / "checkpoints" / "best.ckpt", agrol_checkpoint=None,
+                                      cache=prepared_cache, max_sequences=1, backends=("eager_fp32",))
+    assert seen == {"had": {(32, (2, WINDOW, 54))}, "agrol": {(16, (2, 32, 54))}}
+    had, agrol = rows
+    assert had["val_mpjpe"] > 0 and agrol["val_mpjpe"] is None

@@ -1,9 +1,9 @@
 """Offline operating points: HAD at several sampler steps R against AGRoL, each as
 (ms per pose, val MPJPE, jitter), so that "as cheap as AGRoL at equal accuracy" is measured.
 
-The cost is timed on random weights at the bench's size (the cost of a network does not
-depend on its weights), HAD at each R and AGRoL at its own 5 steps interleaved in the same
-rounds. Each backend runs both methods the same way (the ratio is the figure, issue 14):
+The cost is timed on the checkpoints' own networks (their size and window), or on random
+weights at the bench's size where no checkpoint is given (a network's cost does not depend on
+its weights), HAD at each R and AGRoL at its own 5 steps interleaved in the same rounds. Each backend runs both methods the same way (the ratio is the figure, issue 14):
 
 - ``eager_bf16``: PyTorch under bf16 autocast (the bench's fast precision, the default);
 - ``eager_fp32``: PyTorch, fp32 (what every table is computed with);
@@ -26,6 +26,7 @@ import torch
 
 from ..config import ExperimentConfig
 from ..diffusion import denoiser_calls
+from ..training.module import MotionModule
 from .pareto import batch_predictor
 from .sampling import build_modules, random_sparse
 from .timing import interleaved
@@ -47,15 +48,23 @@ class OperatingPoint:
     backend: str = "eager_bf16"  # a key of BACKENDS
 
 
-def _val_scorer(checkpoint: str | Path | None, cache: str | Path | None, max_sequences: int):
-    """(method, steps) -> MPJPE and jitter on the checkpoint's val takes, the checkpoint and its
-    takes loaded once; None without a checkpoint or a prepared cache."""
+def _trained(checkpoint: str | Path | None) -> MotionModule | None:
+    """The eval-mode module of ``checkpoint``; None without one (or where it does not exist)."""
     if not checkpoint or not Path(checkpoint).exists():
         return None
-    from ..evaluation import evaluate
-    from ..training.run import load_module, run_cache
+    from ..training.run import load_module
 
-    module = load_module(checkpoint).eval()
+    return load_module(checkpoint).eval()
+
+
+def _val_scorer(module: MotionModule | None, cache: str | Path | None, max_sequences: int):
+    """(method, steps) -> MPJPE and jitter on a trained module's val takes, loaded once; None
+    without a module or a prepared cache."""
+    if module is None:
+        return None
+    from ..evaluation import evaluate
+    from ..training.run import run_cache
+
     cache = cache or module.cfg.data.cache_dir  # default: the run's own data
     if not (Path(cache) / "manifest.json").exists():
         return None
@@ -83,22 +92,27 @@ def operating_points(cfg: ExperimentConfig, steps: tuple[int, ...], batch: int, 
     unknown = [b for b in backends if b not in BACKENDS]
     if unknown:
         raise ValueError(f"unknown backend {unknown[0]!r} (one of {', '.join(BACKENDS)})")
-    modules = build_modules(cfg)
-    had, agrol = modules["had"], modules["agrol"]
+    trained_had, trained_agrol = _trained(had_checkpoint), _trained(agrol_checkpoint)
+    # Each method timed at its checkpoint's own size and window: a leaner or a paper-size run
+    # costs what it is, not what ``cfg`` says.
+    built = build_modules(cfg) if trained_had is None or trained_agrol is None else {}
+    had, agrol = trained_had or built["had"], trained_agrol or built["agrol"]
     points = [("had", r) for r in steps] + list(extra)
     network_calls = {(m, r): denoiser_calls(had.sampling_plan(m, replace(had.cfg.sampler, steps=r))[1])
                      for m, r in points}
     agrol_plan = agrol.sampling_plan("agrol")[1]
     agrol_key = ("agrol", agrol_plan.steps)
-    sparse = random_sparse(batch, cfg.data.window)
+    windows = {"had": had.cfg.data.window, "agrol": agrol.cfg.data.window}
+    sparse = {name: random_sparse(batch, n) for name, n in windows.items()}
     calls = {}
     for b in backends:
         kind, precision = BACKENDS[b]
         calls |= {(b, m, r): batch_predictor(had, m, r, kind, precision) for m, r in points}
         calls[(b, *agrol_key)] = batch_predictor(agrol, "agrol", None, kind, precision)
-    timings = interleaved({k: (lambda f=f: f(sparse)) for k, f in calls.items()}, rounds=rounds)
-    ms = {k: t.median / (batch * cfg.data.window) * 1e3 for k, t in timings.items()}
-    score_had, score_agrol = _val_scorer(had_checkpoint, cache, max_sequences), _val_scorer(agrol_checkpoint, cache, max_sequences)
+    network = {k: "agrol" if k[1] == "agrol" else "had" for k in calls}
+    timings = interleaved({k: (lambda f=f, x=sparse[network[k]]: f(x)) for k, f in calls.items()}, rounds=rounds)
+    ms = {k: t.median / (batch * windows[network[k]]) * 1e3 for k, t in timings.items()}
+    score_had, score_agrol = _val_scorer(trained_had, cache, max_sequences), _val_scorer(trained_agrol, cache, max_sequences)
     had_acc = {(m, r): score_had(m, r) if score_had else {} for m, r in points}
     agrol_acc = score_agrol("agrol", None) if score_agrol else {}
     rows = []

@@ -42,6 +42,7 @@ class LatencyPoint:
     steps: int  # R
     backend: str
     network_calls: int  # per new frame (2 Rp + Ra for HAD)
+    pmr_steps: int  # Rp of the run's plan at this R (0: AMR-only, e.g. sampler.pmr_share=0)
     p50_ms: float
     p99_ms: float
     gflop_per_frame: float  # FLOPs of one new frame (PyTorch's counter, eager)
@@ -72,7 +73,7 @@ def frame_predictor(module: MotionModule, method: str, steps: int, backend: Back
 
 def latency_point(module: MotionModule, method: str, steps: int, backend: Backend | str, frames: int) -> LatencyPoint:
     """p50/p99 of ``frames`` consecutive new frames on one thread (after one warm-up)."""
-    from ..diffusion import denoiser_calls
+    from ..diffusion import StepKind, denoiser_calls, step_plan
 
     module.eval()
     n = module.cfg.data.window
@@ -90,8 +91,8 @@ def latency_point(module: MotionModule, method: str, steps: int, backend: Backen
         flops = count_flops(lambda: eager(stream[:n]))
     _, plan = module.sampling_plan(method, replace(module.cfg.sampler, steps=steps))
     p50 = timing.percentile(50)
-    return LatencyPoint(n, steps, Backend(backend).value, denoiser_calls(plan), p50 * 1e3, timing.percentile(99) * 1e3,
-                        flops / 1e9, flops / 1e9 / p50)
+    return LatencyPoint(n, steps, Backend(backend).value, denoiser_calls(plan), step_plan(plan).count(StepKind.pmr),
+                        p50 * 1e3, timing.percentile(99) * 1e3, flops / 1e9, flops / 1e9 / p50)
 
 
 def latency_frontier(modules: dict[str, MotionModule], steps: tuple[int, ...], backends: tuple[str, ...],

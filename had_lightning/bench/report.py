@@ -113,10 +113,11 @@ def render(result: dict) -> str:
                          f"| **{row['vs_agrol']:.2f}** | {acc[0]} | {acc[1]} |")
     if "online_frontier" in result:
         lines += ["", "Online, one new frame, 1 thread, by run (window N), steps R and backend:", "",
-                  "| run | N | R | backend | calls | p50 ms | p99 ms | GFLOP / frame | GFLOP/s |",
-                  "|---|---:|---:|---|---:|---:|---:|---:|---:|"]
+                  "| run | N | R | PMR steps | backend | calls | p50 ms | p99 ms | GFLOP / frame | GFLOP/s |",
+                  "|---|---:|---:|---:|---|---:|---:|---:|---:|---:|"]
         for row in result["online_frontier"]:
-            lines.append(f"| {row['run']} | {row['window']} | {row['steps']} | {row['backend']} | {row['network_calls']} "
+            lines.append(f"| {row['run']} | {row['window']} | {row['steps']} | {row.get('pmr_steps', '-')} | {row['backend']} "
+                         f"| {row['network_calls']} "
                          f"| {_f(row['p50_ms'], 2)} | {_f(row['p99_ms'], 2)} | {_f(row['gflop_per_frame'], 3)} "
                          f"| {_f(row['gflops'], 1)} |")
     if "compile" in result:

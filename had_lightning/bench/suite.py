@@ -41,7 +41,7 @@ class BenchOptions:
     agrol_checkpoint: str = str(REPO_ROOT / "pretrained" / "agrol_cmu" / "checkpoints" / "best.ckpt")
     # Online latency frontier: these trained runs x online_steps x online_backends, 1 thread.
     online_runs: tuple[str, ...] = (str(REPO_ROOT / "pretrained" / "had_cmu"), str(REPO_ROOT / "pretrained" / "had_online"))
-    online_steps: tuple[int, ...] = (8, 5, 4, 2)
+    online_steps: tuple[int, ...] = (8, 6, 5, 4, 2)  # 6: the shipped had_online's R
     online_backends: tuple[str, ...] = ("eager", "compiled", "onnxruntime")
     frontier_frames: int = 60
     compile: bool = False  # cold torch.compile of HAD and AGRoL at the first size (~3 min more)

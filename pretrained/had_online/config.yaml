@@ -1,11 +1,11 @@
-name: online
+name: had_online
 method: had
 run_dir: pretrained/had_online
 data:
   sources:
   - ${mocap:}
-  cache_dir: cache/bundled
-  split: configs/data/splits/bundled.yaml
+  cache_dir: cache/cmu_bandai2
+  split: configs/data/splits/cmu_bandai2.yaml
   smplh_model: null
   fps: null
   unit: auto
@@ -33,7 +33,7 @@ han:
   hmr_dim: 96
   hmr_residual: true
   hmr_partition: torso_arms_legs
-  tfp_upsample: time_mlp
+  tfp_upsample: interp_mlp
   time_mlp: false
 agrol:
   motion_dim: 132
@@ -57,8 +57,8 @@ schedule:
   kind: cosine
   steps: 1000
 sampler:
-  steps: 4
-  pmr_share: 0.25
+  steps: 6
+  pmr_share: 0.0
   phases: had
   kind: ancestral
   eta: 0.0
@@ -73,17 +73,18 @@ train:
     clip_per_network: true
   intermediate_supervision: true
   loss: per_joint_l2
-  max_epochs: 16
+  max_epochs: 32
   max_steps: -1
   precision: bf16-mixed
   seed: 0
   compile: false
   checkpoint_every_n_steps: 0
+  keep_every_n_steps: 0
 eval:
-  every_n_epochs: 16
+  every_n_epochs: 32
   batch_windows: 64
   seed: 1234
-  max_sequences: 0
+  max_sequences: 30
 trainer:
   accelerator: cpu
   devices: 1

@@ -1,0 +1,100 @@
+name: online
+method: had
+run_dir: pretrained/had_online_cmu
+data:
+  sources:
+  - ${mocap:}
+  cache_dir: cache/bundled
+  split: configs/data/splits/bundled.yaml
+  smplh_model: null
+  fps: null
+  unit: auto
+  mappings: []
+  skeleton: canonical
+  window: 48
+  batch_size: 64
+  samples_per_epoch: 4096
+  num_workers: 0
+  auto_prepare: true
+han:
+  motion_dim: 132
+  sparse_dim: 54
+  frames: 196
+  latent_dim: 192
+  ife: true
+  tfp: true
+  hmr: true
+  head: sp
+  ife_blocks: 2
+  tfp_scales:
+  - 2
+  - 4
+  - 8
+  hmr_dim: 96
+  hmr_residual: true
+  hmr_partition: torso_arms_legs
+  tfp_upsample: time_mlp
+  time_mlp: false
+agrol:
+  motion_dim: 132
+  sparse_dim: 54
+  frames: 196
+  latent_dim: 256
+  num_blocks: 6
+  time_mlp: false
+avatarposer:
+  sparse_dim: 54
+  motion_dim: 132
+  embed_dim: 256
+  num_layers: 3
+  num_heads: 8
+  ffn_dim: 2048
+  dropout: 0.1
+  window: 40
+  head_hidden: 256
+  train_frames: 4
+schedule:
+  kind: cosine
+  steps: 1000
+sampler:
+  steps: 4
+  pmr_share: 0.25
+  phases: had
+  kind: ancestral
+  eta: 0.0
+train:
+  optim:
+    optimizer: adam
+    lr: 0.0003
+    weight_decay: 0.0
+    decay_every: 0
+    decay_factor: 1.0
+    grad_clip: 1.0
+    clip_per_network: true
+  intermediate_supervision: true
+  loss: per_joint_l2
+  max_epochs: 16
+  max_steps: -1
+  precision: bf16-mixed
+  seed: 0
+  compile: false
+  checkpoint_every_n_steps: 0
+  keep_every_n_steps: 0
+eval:
+  every_n_epochs: 16
+  batch_windows: 64
+  seed: 1234
+  max_sequences: 0
+trainer:
+  accelerator: cpu
+  devices: 1
+  strategy: auto
+  num_nodes: 1
+  log_every_n_steps: 10
+  enable_progress_bar: false
+  deterministic: false
+logger:
+  kinds:
+  - csv
+  wandb_project: had_lightning
+  wandb_mode: offline
