@@ -212,17 +212,18 @@ def table1(run_dirs: Iterable[str | Path], split_note: str = "") -> PaperTable:
 
 def shipped_on_default_data() -> list[Path]:
     """The ``pretrained/`` runs trained and scored on the default data's split (Table 1's
-    runs: one per method, at the budget curve's largest budget), not the CMU-only or online ones."""
+    runs: one per method, at the budget curve's largest budget), not the CMU-only ones nor the
+    online ones (another window: the protocol's windows are the default's)."""
     import yaml
 
     from ..config import load_config
     from ..paths import portable
 
-    default_split = portable(load_config().data.split)
+    default = load_config().data
     runs = []
     for metrics in sorted((REPO_ROOT / "pretrained").glob("*/metrics.json")):
-        config = yaml.safe_load((metrics.parent / "config.yaml").read_text())
-        if config["data"]["split"] == default_split:
+        data = yaml.safe_load((metrics.parent / "config.yaml").read_text())["data"]
+        if data["split"] == portable(default.split) and data["window"] == default.window:
             runs.append(metrics.parent)
     return runs
 
