@@ -88,8 +88,9 @@ def test_every_sweep_file_parses_and_its_overrides_load():
 def test_sweeps_cover_the_issue():
     assert load_spec("table2_components").grid_size() == 9 * 3
     assert load_spec("table3_phases").grid()["sampler.phases"] == ["had", "pmr_only", "amr_only"]
-    t3_4h = load_spec("table3_phases_4h")  # the same rows on the default data's pair
+    t3_4h, t4_4h = load_spec("table3_phases_4h"), load_spec("table4_pmr_steps_4h")  # the default data's pair
     assert t3_4h.grid() == load_spec("table3_phases").grid() and "had_default" in t3_4h.checkpoint
+    assert t4_4h.grid() == load_spec("table4_pmr_steps").grid() and "had_default" in t4_4h.checkpoint
     t4, r1000 = load_spec("table4_pmr_steps"), load_spec("table4_r1000")
     settings = {(o[0], o[1]) for o in t4.space["row"].values()}
     settings |= {("sampler.pmr_share=0.25", f"sampler.steps={r}") for r in r1000.grid()["sampler.steps"]}
@@ -102,7 +103,7 @@ def test_sweeps_cover_the_issue():
     assert hp.sampler.value == "tpe" and set(hp.space) == {"train.optim.lr", "han.latent_dim", "han.ife_blocks",
                                                            "han.tfp_scales"}
     assert isinstance(make_pruner(hp), optuna.pruners.MedianPruner)
-    for spec in (load_spec("table2_components"), load_spec("table3_phases"), t3_4h, t4, r1000, t5):
+    for spec in (load_spec("table2_components"), load_spec("table3_phases"), t3_4h, t4, t4_4h, r1000, t5):
         assert len(spec.seeds) >= 3  # each of these tables claims directions: at least 3 seeds
 
 
