@@ -179,12 +179,12 @@ def test_the_frame_after_a_gap_has_no_velocity(module, take):
 def test_the_hand_loss_skips_takes_too_short_for_its_second_after(module, take):
     # A take with room for a window and the two seconds in all, but not for the two seconds
     # after its middle (as many bandai2 takes are), is left out rather than read past its end.
-    from had_lightning.apps.online_eval import Take, hand_loss, long_enough
+    from had_lightning.apps.online_eval import Take, hand_loss, shortest_loss_take
 
     predictor = sampler_predictor(module, "had", NoiseMode.fixed)
     span = 60  # frames: the default 1 s at 60 fps
     frames = 2 * span + WINDOW + 32  # 200: a window and 2 s fit, but the middle is 100 frames from the end
-    assert not long_enough(frames, span, WINDOW) and long_enough(4 * span, span, WINDOW)
+    assert frames < shortest_loss_take(span, WINDOW) <= 4 * span
     assert take.positions.shape[0] >= 4 * span
     short = Take(take.name, take.positions[:frames], take.rotations[:frames], take.features, take.offsets)
     with pytest.raises(ValueError, match=r"no take is long enough \(239 frames\)"):

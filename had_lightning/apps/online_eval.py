@@ -133,15 +133,15 @@ def _loss_errors(rot6d: torch.Tensor, features, offsets: torch.Tensor, frames: t
 def hand_loss(predictor: Predictor, takes: list[Take], window: int, tracker: int = 1,
               seconds: float = 1.0, fps: float = 60.0, batch_size: int = 64) -> LossResult:
     """Lose ``tracker`` (default the left hand) for ``seconds`` in the middle of each take (NaN
-    in, held by the stream) and measure the error then and in the second after. A take is
-    used when a full window fits before the middle and the loss and the second after it fit
-    after (``long_enough``)."""
+    in, held by the stream) and measure the error then and in the second after. Takes shorter
+    than :func:`shortest_loss_take` are left out."""
     span = int(round(seconds * fps))
     joint = TRACKERS[tracker]
+    shortest = shortest_loss_take(span, window)
     rows_during, rows_intact, rows_after, rows_intact_after, used = [], [], [], [], 0
     for take in takes:
         frames = take.positions.shape[0]
-        if not long_enough(frames, span, window):
+        if frames < shortest:
             continue
         start = frames // 2
         valid = torch.ones(frames, NUM_TRACKERS, dtype=torch.bool)
@@ -159,17 +159,16 @@ def hand_loss(predictor: Predictor, takes: list[Take], window: int, tracker: int
         rows_intact_after.append(_loss_errors(intact[span:], take.features, take.offsets, after - 1, joint))
         used += 1
     if not used:
-        shortest = next(f for f in range(2 * span, 4 * span + 2 * window + 2) if long_enough(f, span, window))
         raise ValueError(f"no take is long enough ({shortest} frames) to simulate a {seconds:g} s loss")
     return LossResult(tracker=TRACKER_NAMES[tracker], seconds=seconds, takes=used, during=_mean(rows_during),
                       intact=_mean(rows_intact), after=_mean(rows_after), intact_after=_mean(rows_intact_after))
 
 
-def long_enough(frames: int, span: int, window: int) -> bool:
-    """Whether a take of ``frames`` frames holds a full window before its middle frame and, from
-    there, ``span`` frames lost and ``span`` frames after (what :func:`hand_loss` measures)."""
-    start = frames // 2
-    return start >= window and start + 2 * span <= frames
+def shortest_loss_take(span: int, window: int) -> int:
+    """The fewest frames F of a take that holds a full window before its middle frame F // 2
+    and, from there, ``span`` frames lost and ``span`` frames after (what :func:`hand_loss`
+    measures): F // 2 >= window and F - F // 2 >= 2 * span."""
+    return max(2 * window, 4 * span - 1)
 
 
 @dataclass

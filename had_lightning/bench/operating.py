@@ -3,7 +3,8 @@
 
 The cost is timed on the checkpoints' own networks (their size and window), or on random
 weights at the bench's size where no checkpoint is given (a network's cost does not depend on
-its weights), HAD at each R and AGRoL at its own 5 steps interleaved in the same rounds. Each backend runs both methods the same way (the ratio is the figure, issue 14):
+its weights), HAD at each R and AGRoL at its own 5 steps interleaved in the same rounds.
+Each backend runs both methods the same way (the ratio is the figure, issue 14):
 
 - ``eager_bf16``: PyTorch under bf16 autocast (the bench's fast precision, the default);
 - ``eager_fp32``: PyTorch, fp32 (what every table is computed with);
