@@ -1,6 +1,7 @@
 # Two commands do all the set-up on a fresh machine:
 #   make fit   - create .venv if needed, prepare the bundled data, train HAD
 #   make test  - create .venv if needed, run the test suite
+#   make demo  - create .venv if needed, reconstruct, score and draw the bundled example (~1 min)
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -9,7 +10,7 @@ DATA ?= ../shared/data/mocap
 export WANDB_MODE ?= offline
 export WANDB_SILENT ?= true
 
-.PHONY: env fit test data notebooks clean
+.PHONY: env fit test demo data notebooks clean
 
 LOCKS := requirements/runtime.lock requirements/dev.lock
 
@@ -32,6 +33,9 @@ fit: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+demo: $(STAMP)
+	$(PY) -m had_lightning demo
 
 # Re-run the table notebooks in place on results/ (their saved outputs are what GitHub shows).
 notebooks: $(STAMP)

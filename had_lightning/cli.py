@@ -10,6 +10,8 @@ import importlib
 import sys
 from pathlib import Path
 
+from . import __version__
+
 
 #: Modules that add commands: each has ``register(subparsers)`` and imports its heavy
 #: dependencies inside the command's function, so ``--help`` stays fast.
@@ -117,30 +119,29 @@ def _fit(args: argparse.Namespace) -> int:
     if (bad := _threads(args)) is not None:
         print(f"error: {bad}", file=sys.stderr)
         return 2
+    from .training.commands import exit_code, launched_as_the_command
     from .training.run import fit
 
-    try:
-        fit(cfg)
-    except (ConfigError, FileNotFoundError, ValueError) as err:  # ValueError: the data's one-line faults
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    return 0
+    # launch: trainer.devices=auto may train in several processes (copies of this command)
+    return exit_code(lambda: fit(cfg, launch=launched_as_the_command()))
 
 
 def _test(args: argparse.Namespace) -> int:
     if (bad := _threads(args)) is not None:
         print(f"error: {bad}", file=sys.stderr)
         return 2
-    from .config import ConfigError
+    from .training.commands import exit_code
     from .training.run import find_checkpoint, test
 
-    try:
-        ckpt = Path(args.ckpt) if args.ckpt else find_checkpoint(args.run)
+    def run() -> None:
+        from .apps.model import resolve_run
+
+        ckpt = Path(args.ckpt) if args.ckpt else find_checkpoint(resolve_run(args.run))
         test(ckpt, cache_dir=args.cache, split=args.split, out_dir=args.out, methods=args.method or None,
-             overrides=args.overrides, progress=not args.quiet)
-    except (ConfigError, FileNotFoundError, ValueError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+             overrides=args.overrides, progress=not args.quiet, force=args.force)
+
+    if (code := exit_code(run)) != 0:
+        return code
     if not args.out:
         print("(not written: pass --out FOLDER to save metrics.json and metrics.md)", file=sys.stderr)
     return 0
@@ -157,6 +158,7 @@ def _params(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m had_lightning", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"had_lightning {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
 
     data = commands.add_parser("data", help="prepare and inspect the motion cache")
@@ -195,6 +197,8 @@ def build_parser() -> argparse.ArgumentParser:
     test.add_argument("--split", default="test", help="split to evaluate (default: test)")
     test.add_argument("--out", help="write metrics.json/metrics.md into this folder (default: print only; "
                       "a shipped run's tables are only replaced on purpose)")
+    test.add_argument("--force", action="store_true", help="replace a table in --out that was scored on something "
+                      "else (another checkpoint, cache, split, takes, methods or sampler setting)")
     test.add_argument("--quiet", action="store_true", help="no per-take progress bar")
     test.add_argument("--threads", type=int, help="torch intra-op threads (default: torch's choice)")
     test.add_argument("--method", action="append", help="only these methods (default: all the run has)")

@@ -48,6 +48,13 @@ class OptimizerKind(str, Enum):
     adamw = "adamw"
 
 
+class NonFinite(str, Enum):
+    """What ``fit`` does with a non-finite loss or gradient (training/finite.py)."""
+
+    stop = "stop"  # one error line naming the step; last.ckpt stays the last finite one; exit non-zero
+    skip = "skip"  # no optimiser update for that batch, counted (train/skipped_nonfinite); non-finite weights still stop
+
+
 @dataclass
 class OptimConfig:
     optimizer: OptimizerKind = OptimizerKind.adam  # the paper: Adam (Sec. 4.3)
@@ -59,6 +66,13 @@ class OptimConfig:
     decay_factor: float = 1.0
     # Gradient-norm clip (0: none). AGRoL's official recipe has none (configs/experiment/agrol.yaml).
     grad_clip: float = 1.0
+    # Warmup-stable-decay (training/schedule.py): the lr rises linearly over the first
+    # warmup_steps, holds, and falls linearly to lr / cooldown_steps over the last
+    # cooldown_steps of the fit (0 and 0: constant, every recipe here until its first decay
+    # step). A cooldown can branch from a step checkpoint of a constant-lr fit
+    # (train.branch_from), so every budget of one long fit becomes an annealed fit.
+    warmup_steps: int = 0
+    cooldown_steps: int = 0
     # Clip each network's gradient norm on its own (True), so the HAN pair trains as two
     # independent networks, as in the paper; False clips the pair's joint norm (what this
     # project did before: each network's step then depends on the other's gradients).
@@ -83,9 +97,11 @@ class TrainConfig:
     precision: str = "bf16-mixed"
     seed: int = 0
     # torch.compile each network for training (inductor fuses the LayerNorm/SiLU/add/cast
-    # work that dominates a CPU step; ~1 min of compiling first). The same networks and
-    # checkpoints; `bench` reports the steps/s it buys ("training" section).
-    compile: bool = False
+    # work around the matmuls; ~1 min of compiling first). The same networks and checkpoints.
+    # Measured (`bench --training-speedup`, bench.json "training_ways"): HAD 1.01-1.02x
+    # samples/s on this AMD CPU, 1.19x on the Intel AMX one (`training_throughput`); it slows
+    # AvatarPoser, whose experiment turns it off.
+    compile: bool = True
     # checkpoints/last.ckpt is written at every epoch's end and, when > 0, every this many
     # optimiser steps too (0: epochs only): a killed fit loses at most that much work.
     checkpoint_every_n_steps: int = 0
@@ -93,6 +109,13 @@ class TrainConfig:
     # training seconds each took in budgets.jsonl (0: none): one fit gives every budget of
     # the budget curve while the lr is constant (training/budget.py).
     keep_every_n_steps: int = 0
+    # A step checkpoint of another fit (checkpoints/step_NNNNNN.ckpt) to go on from in this
+    # run folder: its weights, optimiser state and place in the data, then this config's
+    # schedule (a cooldown) to train.max_steps. None: start afresh (or resume last.ckpt).
+    branch_from: str | None = None
+    # A NaN/inf loss or gradient: stop (the default: a diverged run is never silent) or skip
+    # the batch (no update, counted); non-finite weights stop either way (training/finite.py).
+    on_nonfinite: NonFinite = NonFinite.stop
 
 
 @dataclass
@@ -113,7 +136,14 @@ class EvalConfig:
 @dataclass
 class TrainerConfig:
     accelerator: str = "cpu"
-    devices: Any = 1
+    # auto: the `fit` command on a CPU with >= 2 cores trains in 2 DDP processes of one
+    # thread each (gloo): HAD 1.19x the samples/s of one process with two threads on a quiet
+    # machine, 3.5x beside another job (two threads of one process wait on each other;
+    # bench.json "training_ways"); in-process
+    # callers (sweep trials, the Python API, tests) and other accelerators get Lightning's
+    # "auto" (one CPU process; every GPU). An int is Lightning's devices. data.batch_size is
+    # the optimiser's batch over all processes either way.
+    devices: Any = "auto"
     strategy: str = "auto"
     num_nodes: int = 1
     log_every_n_steps: int = 10
@@ -179,6 +209,8 @@ def _paths_in_memory(cfg: ExperimentConfig, fn) -> ExperimentConfig:
     d.sources, d.mappings = [fn(s) for s in d.sources], [fn(m) for m in d.mappings]
     d.cache_dir, d.split = fn(d.cache_dir), fn(d.split)
     d.smplh_model = fn(d.smplh_model) if d.smplh_model else d.smplh_model
+    t = cfg.train
+    t.branch_from = fn(t.branch_from) if t.branch_from else t.branch_from
     return cfg
 
 
@@ -197,6 +229,17 @@ def _logger_installed(kind: LoggerKind | str) -> bool:
     return package is None or importlib.util.find_spec(package) is not None
 
 
+def _devices_ok(devices: Any) -> bool:
+    """Lightning's ``devices``: "auto", a count >= 1 (or -1: all), or a non-empty list of ids."""
+    if isinstance(devices, str):
+        return devices == "auto" or (devices.lstrip("-").isdigit() and (int(devices) >= 1 or int(devices) == -1))
+    if isinstance(devices, bool):
+        return False
+    if isinstance(devices, int):
+        return devices >= 1 or devices == -1
+    return isinstance(devices, (list, tuple)) and len(devices) > 0
+
+
 def validate(cfg: ExperimentConfig) -> ExperimentConfig:
     """``cfg`` if every value is in range, else ConfigError naming the first key that is not."""
     t, d, e, o = cfg.train, cfg.data, cfg.eval, cfg.train.optim
@@ -209,6 +252,14 @@ def validate(cfg: ExperimentConfig) -> ExperimentConfig:
         ("train.checkpoint_every_n_steps", t.checkpoint_every_n_steps >= 0, f"{t.checkpoint_every_n_steps} (need >= 0; 0: epochs only)"),
         ("train.optim.lr", o.lr >= 0, f"{o.lr} (need >= 0)"),
         ("train.optim.grad_clip", o.grad_clip >= 0, f"{o.grad_clip} (need >= 0; 0: no clipping)"),
+        ("train.optim.warmup_steps", o.warmup_steps >= 0, f"{o.warmup_steps} (need >= 0; 0: none)"),
+        ("train.optim.cooldown_steps", o.cooldown_steps >= 0, f"{o.cooldown_steps} (need >= 0; 0: none)"),
+        ("train.optim.cooldown_steps", not (o.cooldown_steps or o.warmup_steps) or not o.decay_every,
+         "a warmup/cooldown and train.optim.decay_every are two schedules: use one"),
+        ("train.branch_from", t.branch_from is None or t.max_steps >= 1,
+         "a branch needs train.max_steps (where its schedule ends)"),
+        ("trainer.devices", _devices_ok(cfg.trainer.devices),
+         f"{cfg.trainer.devices!r} (need auto, a positive count, or a list of device ids)"),
         ("data.batch_size", d.batch_size >= 1, f"{d.batch_size} (need >= 1)"),
         ("data.samples_per_epoch", d.samples_per_epoch >= d.batch_size,
          f"{d.samples_per_epoch} is fewer than one batch (data.batch_size={d.batch_size})"),

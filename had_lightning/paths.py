@@ -18,7 +18,8 @@ from omegaconf import OmegaConf
 from .data.datamodule import REPO_ROOT, default_mocap_root
 
 #: The config keys that hold paths (a str, an optional str or a list of str).
-PATH_KEYS = ("run_dir", "data.sources", "data.cache_dir", "data.split", "data.smplh_model", "data.mappings")
+PATH_KEYS = ("run_dir", "data.sources", "data.cache_dir", "data.split", "data.smplh_model", "data.mappings",
+             "train.branch_from")
 #: How a stored config writes the motion-capture root (an OmegaConf resolver: ``${mocap:}/cmu``).
 MOCAP_MARK = "${mocap:}"
 #: Top-level project folders: a foreign path through one of them is mapped into this checkout.

@@ -33,7 +33,7 @@ def tiny_overrides(cache: Path, run_dir: Path, *extra: str) -> list[str]:
         "han.latent_dim=32", "han.ife_blocks=1", "han.hmr_dim=16", "han.tfp_scales=[2,4]",
         "agrol.latent_dim=32", "agrol.num_blocks=2",
         "train.max_epochs=1", "eval.every_n_epochs=1", "eval.max_sequences=1", "eval.batch_windows=32",
-        "trainer.enable_progress_bar=false", "trainer.log_every_n_steps=1", *extra,
+        "trainer.enable_progress_bar=false", "trainer.log_every_n_steps=1", "train.compile=false", *extra,
     ]
 
 

@@ -15,6 +15,13 @@ DEFAULT_MOCAP_ROOT = REPO_ROOT.parent / "shared" / "data" / "mocap"
 BUNDLED_SPLIT = REPO_ROOT / "configs" / "data" / "splits" / "bundled.yaml"
 
 
+@pytest.fixture
+def one_thread():
+    """The test body on one torch thread (steady timings; the same float sums in every process)."""
+    with torch_threads(1):
+        yield
+
+
 @pytest.fixture(scope="session")
 def mocap_root() -> Path:
     """The real motion-capture folder (``cmu/bvh/...``, ``cmu/asfamc/...``).

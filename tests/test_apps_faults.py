@@ -139,8 +139,12 @@ def _cases():
         ("--unit that contradicts the body", lambda t, m: (
             ["reconstruct", "--run", RUN, "--from-mocap", str(_copy_bvh(t, m)), "--unit", "m", "--output", str(t / "x.npz")],
             [t / "x.npz"]), "assumed metres (--unit m): the body comes out 157 m tall"),
-        ("--unit on a tracking file", lambda t, m: (rec + ["--unit", "cm", "--output", str(t / "x.bvh")], [t / "x.bvh"]),
-         "--unit is for --from-mocap"),
+        # --unit now reads a tracking file in that unit (issue #24): a metre file read as cm is no person.
+        ("--unit on a metre tracking file", lambda t, m: (rec + ["--unit", "cm", "--output", str(t / "x.bvh")],
+                                                          [t / "x.bvh"]), "the positions look like metres: pass --unit m"),
+        ("--quat-order on a mocap file", lambda t, m: (["reconstruct", "--run", RUN, "--from-mocap", str(_copy_bvh(t, m)),
+                                                        "--quat-order", "wxyz", "--output", str(t / "x.bvh")], [t / "x.bvh"]),
+         "--quat-order is for an --input tracking file"),
     ]
 
 

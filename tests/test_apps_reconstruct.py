@@ -182,8 +182,9 @@ def test_reconstruct_is_evaluate_on_the_same_take_and_seed(run_dir, prepared_cac
     module = load_tiny(run_dir)
     take, tracking, truth = _cached_take(module, prepared_cache)
     features, offsets = take.features, MotionCache(prepared_cache).offsets.double()
-    # Chunks of 3 windows: the take goes through many chunks, as a long one does.
-    recon = reconstruct(module, tracking, "had", truth=truth, batch_size=3)
+    # Chunks of 3 windows: the take goes through many chunks, as a long one does. overlap=0: the
+    # protocol's back-to-back windows (the apps' default crossfades overlapping ones: test_apps_seamless).
+    recon = reconstruct(module, tracking, "had", truth=truth, batch_size=3, overlap=0)
     assert torch.equal(tracking.sparse().float(), features.sparse)  # the same input bytes, so the same seeds
     # evaluate's own steps: its windows, its per-window seeds, FK, the body on the true head.
     rot6d = predict_sequences(module.predictor("had"), [features], window=WINDOW)[0]

@@ -38,7 +38,11 @@ def synthetic_take(frames: int = 120, fps: float = 60.0, seed: int = 0) -> tuple
     pos = np.stack([0.3 * np.cos(t[:, None] + phase), 0.3 * np.sin(t[:, None] + phase), 1.2 + 0.1 * np.sin(2 * t[:, None] + phase)], -1)
     axis = torch.tensor([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], dtype=torch.float64)
     angle = torch.from_numpy(t)[:, None, None] * 0.8 + torch.arange(3.0, dtype=torch.float64)[None, :, None]
-    rot = axis_angle_to_matrix(axis[None] * angle) @ random_rotations(3, seed=seed)  # (T, 3, 3, 3)
+    start = random_rotations(3, seed=seed)
+    # The head starts upright (body +Y on world +Z, tilted a little): a headset that is not
+    # upright while a reading of its numbers would be is refused (plausibility, issue #24).
+    start[0] = torch.from_numpy(Y_UP_TO_Z_UP) @ axis_angle_to_matrix(torch.tensor([0.2, 0.5, 0.1], dtype=torch.float64))
+    rot = axis_angle_to_matrix(axis[None] * angle) @ start  # (T, 3, 3, 3)
     from had_lightning.geometry import matrix_to_quaternion
 
     return t, pos, matrix_to_quaternion(rot).numpy()

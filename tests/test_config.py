@@ -198,7 +198,10 @@ def test_the_shipped_run_configs_hold_no_absolute_path() -> None:
     for path in (Path(__file__).resolve().parents[1] / "pretrained").glob("*/config.yaml"):
         stored = yaml.safe_load(path.read_text())
         for key in PATH_KEYS:
-            value = _get(stored, key)
+            try:
+                value = _get(stored, key)
+            except KeyError:  # a key newer than the run (train.branch_from): nothing stored
+                continue
             for item in value if isinstance(value, list) else [value]:
                 assert item is None or not Path(item).is_absolute(), (path, key, item)
 

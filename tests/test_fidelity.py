@@ -11,7 +11,7 @@ from had_lightning.config import load_config, to_container
 from had_lightning.training.losses import DiffusionLoss, diffusion_loss, per_joint_l2, squared_l2
 from had_lightning.training.module import MotionModule
 
-TINY = ["han.latent_dim=16", "han.ife_blocks=1", "han.hmr_dim=8", "data.window=12"]
+TINY = ["han.latent_dim=16", "han.ife_blocks=1", "han.hmr_dim=8", "data.window=12", "train.compile=false"]
 
 
 def test_losses_against_a_hand_computed_value():

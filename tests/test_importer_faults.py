@@ -84,11 +84,18 @@ def test_broken_bvh(tmp_path: Path, text: str, fault: str) -> None:
 
 
 def test_moving_position_channels_below_the_root(tmp_path: Path) -> None:
+    """BVH allows position channels on any joint: a moving one is that joint's local translation (issue #24)."""
+    from had_lightning.data.source_fk import source_forward_kinematics
+
     text = GOOD_BVH.replace("CHANNELS 3 Zrotation", "CHANNELS 4 Xposition Zrotation")
     for old, new in ((" 0 0 0 0\n", " 0 0 0 0 0\n"), (" 0 10 0\n", " 3 0 10 0\n"), (" 0 20 0\n", " 6 0 20 0\n")):
         text = text.replace(old, new)  # Chest's X position: 0, 3, 6
-    message = _fault(_bvh(tmp_path, text), read_bvh)
-    assert "joint Chest has moving position channels (Xposition moves by 6 file units over the take)" in message
+    moving, plain = read_bvh(_bvh(tmp_path, text), unit=None), read_bvh(_bvh(tmp_path, GOOD_BVH, "plain.bvh"), unit=None)
+    np.testing.assert_allclose(moving.joint_offsets[:, 1], [[0, 100, 0], [3, 100, 0], [6, 100, 0]])
+    rotations, at = source_forward_kinematics(plain)
+    _, moved = source_forward_kinematics(moving)
+    shift = np.array([[0.0, 0, 0], [3, 0, 0], [6, 0, 0]])  # (T, 3) Chest's translation beyond its OFFSET, Hips' axes
+    np.testing.assert_allclose(moved[:, 1] - at[:, 1], (rotations[:, 0] @ shift[..., None])[..., 0], atol=1e-12)
 
 
 def test_unit_that_cannot_be_guessed(tmp_path: Path) -> None:
@@ -172,12 +179,13 @@ def test_a_studio_file_reads_like_the_plain_one(tmp_path: Path) -> None:
     np.testing.assert_allclose(studio.local_rotations, plain.local_rotations, atol=1e-12)
     np.testing.assert_allclose(studio.root_translation, plain.root_translation, atol=1e-12)  # the channels, not OFFSET
     np.testing.assert_allclose(studio.skeleton.offsets[1:], plain.skeleton.offsets[1:], atol=1e-8)
-    moving = STUDIO_BVH.replace("0 100.0000004 0", "0 112.5 0")
-    message = _fault(_bvh(tmp_path, moving, "moving.bvh"), read_bvh)
-    assert "joint Chest has moving position channels (Yposition moves by 12.5 file units over the take)" in message
-    # A root that moves is no dummy: it stays, and its child's moving position is the fault.
-    kept = STUDIO_BVH.replace("0 0 0 0 0 0 1 90", "0 0 0 0 3 0 1 90")
-    assert "joint Hips has moving position channels" in _fault(_bvh(tmp_path, kept, "kept.bvh"), read_bvh)
+    # A joint whose position channels move is translated by them in each frame (issue #24).
+    moving = read_bvh(_bvh(tmp_path, STUDIO_BVH.replace("0 100.0000004 0", "0 112.5 0"), "moving.bvh"), unit=None)
+    np.testing.assert_allclose(moving.joint_offsets[:, 1, 1], [100, 112.5, 100])
+    # A root that moves is no dummy: it stays, and its child's moving position is its translation.
+    kept = read_bvh(_bvh(tmp_path, STUDIO_BVH.replace("0 0 0 0 0 0 1 90", "0 0 0 0 3 0 1 90"), "kept.bvh"), unit=None)
+    assert kept.skeleton.names[:2] == ["joint_Root", "Hips"]
+    np.testing.assert_allclose(kept.joint_offsets[:, 1], [[0, 90, 0], [1, 90, 0], [2, 90, 0]])
 
 
 def test_missing_file(tmp_path: Path) -> None:
@@ -401,7 +409,9 @@ def _cli_case(name: str, t: Path) -> tuple[list[str], str]:
         return ["data", "prepare", "--source", str(good), "--split", str(t / "no.yaml"), *out], f"{t / 'no.yaml'}: cannot read the split file"
     if name == "output_under_a_file":
         (t / "file").write_text("x")
-        return ["data", "prepare", "--source", str(good), "--out", str(t / "file" / "cache")], f"{t / 'file' / 'cache'}: cannot write the cache folder"
+        # --all-split: the default split's ids name no take of this source, which is refused first (issue #24)
+        return ["data", "prepare", "--source", str(good), "--all-split", "train", "--out", str(t / "file" / "cache")], \
+            f"{t / 'file' / 'cache'}: cannot write the cache folder"
     if name == "negative_fps":
         return ["data", "prepare", "--source", str(good), "--fps", "-30", *out], "--fps: must be a positive number"
     if name == "bad_all_split":

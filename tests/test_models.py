@@ -299,3 +299,30 @@ def test_paper_size_forward_runs():
 def test_choice_enums_are_str_with_names_equal_to_values(enum: type[Enum]):
     for member in enum:
         assert isinstance(member, str) and member.name == member.value
+
+
+@pytest.mark.parametrize("head", ["sp", "ap"])
+def test_joint_permutation_backward_equals_index_select_backward(head, monkeypatch):
+    """permute_joints' own backward (the inverse permutation) gives exactly index_select's
+    gradients (an index_add into zeros), through a whole HAN with HMR and both heads."""
+    from had_lightning.models import han as han_module
+
+    def run() -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        torch.manual_seed(0)
+        net = han_module.HAN(han_module.HANConfig(latent_dim=32, ife_blocks=1, hmr_dim=16, frames=24,
+                                                   tfp_scales=(2, 4), head=han_module.HeadKind(head)))
+        x = torch.randn(3, 24, 132, requires_grad=True)
+        out = net(x, torch.tensor([1, 5, 9]), torch.randn(3, 24, 54))
+        (out.final.square().sum() + out.coarse.sum()).backward()
+        return out.final.detach(), {"x": x.grad, **{n: p.grad for n, p in net.named_parameters()}}
+
+    final, grads = run()
+    calls = []
+    original = han_module._JointPermutation.apply
+    monkeypatch.setattr(han_module._JointPermutation, "apply", lambda *a: calls.append(1) or original(*a))
+    run()
+    assert calls, "the custom backward was not used"
+    monkeypatch.setattr(han_module, "permute_joints", lambda x, order, inverse: han_module._select_joints(x, order))
+    plain_final, plain_grads = run()
+    assert torch.equal(final, plain_final)
+    assert all(torch.equal(grads[k], plain_grads[k]) for k in grads), [k for k in grads if not torch.equal(grads[k], plain_grads[k])]

@@ -15,7 +15,8 @@ import torch
 from had_lightning import cli
 from had_lightning.config import load_config, to_container
 
-TINY = ["data.window=48", "han.latent_dim=16", "han.ife_blocks=1", "han.hmr_dim=8", "han.tfp_scales=[2,4]"]
+TINY = ["data.window=48", "han.latent_dim=16", "han.ife_blocks=1", "han.hmr_dim=8", "han.tfp_scales=[2,4]",
+        "train.compile=false"]
 
 
 @pytest.fixture(scope="module")

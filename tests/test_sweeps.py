@@ -56,7 +56,7 @@ def tiny(cache: Path, *extra: str) -> list[str]:
         "data.samples_per_epoch=32", "han.latent_dim=32", "han.ife_blocks=1", "han.hmr_dim=16",
         "han.tfp_scales=[2,4]", "agrol.latent_dim=32", "agrol.num_blocks=2", "train.max_epochs=1",
         "eval.every_n_epochs=1", "eval.max_sequences=2", "eval.batch_windows=64", "trainer.enable_progress_bar=false",
-        "trainer.log_every_n_steps=1", "logger.kinds=[csv]", *extra,
+        "trainer.log_every_n_steps=1", "logger.kinds=[csv]", "train.compile=false", *extra,
     ]
 
 

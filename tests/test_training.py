@@ -32,7 +32,7 @@ def tiny(cache: Path, run_dir: Path, *extra: str) -> list[str]:
         "agrol.latent_dim=32", "agrol.num_blocks=2",
         "avatarposer.embed_dim=32", "avatarposer.ffn_dim=64", "avatarposer.head_hidden=32", "avatarposer.num_layers=1",
         "train.max_epochs=2", "eval.every_n_epochs=1", "eval.max_sequences=2", "eval.batch_windows=32",
-        "trainer.enable_progress_bar=false", "trainer.log_every_n_steps=1", *extra,
+        "trainer.enable_progress_bar=false", "trainer.log_every_n_steps=1", "train.compile=false", *extra,
     ]
 
 
@@ -273,7 +273,8 @@ def test_ddp_on_two_cpu_processes_matches_single_process(prepared_cache, tmp_pat
     initial = InitialWeights()
     single = run_fit_with(tiny(prepared_cache, tmp_path / "single", "data.batch_size=16", *args), [initial])
     assert initial.largest_change(single) > 1e-5  # it trained: agreeing runs that learnt nothing prove nothing
-    proc = _fit_subprocess(tiny(prepared_cache, tmp_path / "ddp", "data.batch_size=8", "trainer.devices=2",
+    # data.batch_size is the optimiser's batch: two processes load 8 each.
+    proc = _fit_subprocess(tiny(prepared_cache, tmp_path / "ddp", "data.batch_size=16", "trainer.devices=2",
                                 "trainer.strategy=ddp", *args))
     out, _ = proc.communicate(timeout=400)
     assert proc.returncode == 0, out[-3000:]
@@ -394,7 +395,7 @@ def test_budget_checkpoints_equal_shorter_fits_and_log_training_time(prepared_ca
     ckpts = long / "checkpoints"
     assert sorted(p.name for p in ckpts.glob("step_*.ckpt")) == ["step_000004.ckpt", "step_000008.ckpt"]
     weights = {s: torch.load(ckpts / f"step_{s:06d}.ckpt", weights_only=True) for s in (4, 8)}
-    assert "optimizer_states" not in weights[4]  # weights only: small enough to keep many
+    assert weights[4]["optimizer_states"]  # a full checkpoint: a cooldown can branch from it (test_schedule.py)
     at_4, at_8 = weights[4]["state_dict"], weights[8]["state_dict"]
     last = torch.load(ckpts / "last.ckpt", weights_only=True)["state_dict"]
     one_epoch = torch.load(short / "checkpoints" / "last.ckpt", weights_only=True)["state_dict"]

@@ -116,8 +116,9 @@ def test_a_member_that_fails_is_skipped_and_listed(bandai2_zip: Path, tmp_path: 
                  lambda m: m.group(1) + m.group(2) + "3e6", text)  # the pelvis 30 km along x in frame 0
     archive = _small_zip(bandai2_zip, tmp_path / "src", {"data/broken.bvh": broken, "data/far.bvh": far,
                                                          "notes/readme.txt": "not motion"})
+    # --all-split: cmu_bandai2.yaml names no take of this zip (its ids are b2/...), which is refused (issue #24)
     code = cli.main(["data", "prepare", "--source", str(archive), "--out", str(tmp_path / "cache"), "--quiet",
-                     "--split", str(SPLITS / "cmu_bandai2.yaml")])
+                     "--all-split", "train"])
     err = capsys.readouterr().err
     assert code == 0
     assert f"{archive}:data/broken.bvh: truncated: last frame" in err

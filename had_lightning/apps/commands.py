@@ -37,7 +37,7 @@ def _fail(err: BaseException) -> int:
 def _check_numbers(args: argparse.Namespace) -> None:
     """Every number option in range, before anything loads (a ValueError line otherwise)."""
     at_least = {"threads": 1, "steps": 1, "dpi": 1, "stride": 1, "max_frames": 1, "start": 0, "tpose_frame": 0,
-                "latency_frames": 0, "max_takes": 0}
+                "latency_frames": 0, "max_takes": 0, "overlap": 0}
     for name, low in at_least.items():
         value = getattr(args, name, None)
         if value is not None and value < low:
@@ -64,7 +64,8 @@ def _threads(args: argparse.Namespace, default: int | None = None) -> None:
 
 def _add_model(parser: argparse.ArgumentParser, required: bool = True) -> None:
     where = parser.add_mutually_exclusive_group(required=required)
-    where.add_argument("--run", help="run folder (uses checkpoints/best.ckpt, else last.ckpt)")
+    where.add_argument("--run", help="run folder (uses checkpoints/best.ckpt, else last.ckpt) or a shipped run's "
+                       "name (had_default, agrol, ...: pretrained/)")
     where.add_argument("--ckpt", help="checkpoint file")
     parser.add_argument("--method", help="which of the run's methods (default: had, or the run's only network)")
     parser.add_argument("--threads", type=int, help="torch threads, at least 1 (default: torch's choice)")
@@ -84,8 +85,14 @@ def _add_input(parser: argparse.ArgumentParser, required: bool = True) -> None:
     parser.add_argument("--mapping", action="append", help="skeleton mapping YAML for --from-mocap (repeatable)")
     parser.add_argument("--smplh", help="SMPL-H model .npz, for an AMASS --from-mocap file")
     parser.add_argument("--asf", help="ASF skeleton of an .amc --from-mocap file (default: the one beside it)")
-    parser.add_argument("--unit", help="length unit of a --from-mocap BVH: auto, m, cm, mm, in, cmu (default auto)")
+    parser.add_argument("--unit", help="length unit of a --from-mocap BVH (auto, m, cm, mm, in, cmu; default auto) "
+                        "or of an --input file's positions (m, cm, mm, in; default m)")
+    parser.add_argument("--quat-order", default="xyzw", choices=["xyzw", "wxyz"],
+                        help="order of each quaternion's numbers in --input (default xyzw)")
     parser.add_argument("--fps", type=float, help="override the --from-mocap file's frame rate")
+    parser.add_argument("--overlap", type=int, help="frames neighbouring offline windows share and crossfade over, "
+                        "so the take has no seam (default: a quarter of the window, 49 of 196; 0: the protocol's "
+                        "back-to-back windows)")
 
 
 def _inputs(args: argparse.Namespace) -> list[str]:
@@ -93,7 +100,9 @@ def _inputs(args: argparse.Namespace) -> list[str]:
     names = ("input", "from_mocap", "calibration", "smplh", "asf", "ckpt", "reconstruction")
     files = [getattr(args, n, None) for n in names] + list(getattr(args, "mapping", None) or [])
     if getattr(args, "run", None):
-        files += [str(p) for p in (Path(args.run) / "checkpoints").glob("*.ckpt")]
+        from .model import resolve_run
+
+        files += [str(p) for p in (resolve_run(args.run) / "checkpoints").glob("*.ckpt")]
     return [f for f in files if f]
 
 
@@ -108,32 +117,67 @@ def _reader_options(args: argparse.Namespace):
     return ReaderOptions(fps=args.fps, smplh_model=args.smplh, mappings=args.mapping or [], **extra)
 
 
-def _tracking(args: argparse.Namespace, module):
+def _tracking(args: argparse.Namespace, module, stream: bool = False):
     """The take to reconstruct (and its truth, from mocap); warnings printed. The file's numbers go
-    through the Python API's own path (``api.tracking_from_arrays``)."""
+    through the Python API's own path (``api.tracking_from_arrays``); with ``stream`` a CSV is
+    read block by block instead (``tracking_stream``: the same checks and numbers, memory that
+    does not grow with the take)."""
     from .api import tracking_from_arrays
     from .reconstruct import tracking_from_mocap
     from .tracking_io import read_tracking
 
     truth = None
     if args.from_mocap:
+        if args.quat_order != "xyzw":
+            raise ValueError("--quat-order is for an --input tracking file; a mocap file has no quaternions")
         tracking, truth = tracking_from_mocap(args.from_mocap, module.offsets.detach().double(), _reader_options(args),
                                               asf=args.asf)
     else:
-        for flag in ("asf", "unit", "smplh", "fps"):
+        for flag in ("asf", "smplh", "fps"):
             if getattr(args, flag) is not None:
-                raise ValueError(f"--{flag} is for --from-mocap; a tracking file is in metres, stamped in seconds")
+                raise ValueError(f"--{flag} is for --from-mocap; a tracking file is stamped in seconds")
+        if stream and Path(args.input).suffix.lower() == ".csv" and Path(args.input).is_file():
+            from .device import load_calibration
+            from .tracking_stream import StreamedTracking, csv_blocks
+
+            calibration = load_calibration(args.calibration) if args.calibration else None
+            tracking = StreamedTracking(csv_blocks(args.input, args.unit, args.quat_order), str(args.input),
+                                        args.convention, args.fill_gaps, calibration, args.tpose_frame,
+                                        quat_order=args.quat_order, unit=args.unit)
+            return _warned(tracking, module), truth
         raw = read_tracking(args.input)
         tracking = tracking_from_arrays(raw.time, raw.positions, raw.quaternions, args.convention, args.fill_gaps,
-                                        args.calibration, args.tpose_frame, source=raw.source)
+                                        args.calibration, args.tpose_frame, source=raw.source, unit=args.unit,
+                                        quat_order=args.quat_order)
+    return _warned(tracking, module), truth
+
+
+def _overlap(args: argparse.Namespace, module) -> int:
+    """``--overlap`` checked against the model's window, before the input is read."""
+    from .blend import check_overlap
+
+    if args.online and args.overlap is not None:
+        raise ValueError("--overlap is for the offline windows; --online gives each frame the window ending at it")
+    return check_overlap(args.overlap, int(module.cfg.data.window))
+
+
+def _warned(tracking, module):
+    """The take, its notes (repairs, a take shorter than a window) printed as warnings."""
     from .reconstruct import check_take
 
     for note in tracking.notes + check_take(tracking, int(module.cfg.data.window)):
         print(f"warning: {note}", file=sys.stderr)
-    return tracking, truth
+    return tracking
 
 
 def _reconstruct(args: argparse.Namespace) -> int:
+    from ..stops import clean_stops
+
+    with clean_stops("no output was written; its partial files are removed"):
+        return _reconstruct_stoppable(args)
+
+
+def _reconstruct_stoppable(args: argparse.Namespace) -> int:
     try:
         from .outputs import check_take_outputs
 
@@ -144,9 +188,10 @@ def _reconstruct(args: argparse.Namespace) -> int:
         from .reconstruct import reconstruct_to_files
 
         module = load_trained(args.run, args.ckpt, args.steps)
-        tracking, truth = _tracking(args, module)
+        overlap = _overlap(args, module)
+        tracking, truth = _tracking(args, module, stream=True)
         done = reconstruct_to_files(module, tracking, outputs, args.method, online=args.online, truth=truth,
-                                    progress=True)
+                                    progress=True, overlap=overlap)
     except _faults() as err:
         return _fail(err)
     summary = f"{done.frames} frames ({done.frames / done.fps:.2f} s) by {done.method}"
@@ -157,6 +202,13 @@ def _reconstruct(args: argparse.Namespace) -> int:
 
 
 def _render(args: argparse.Namespace) -> int:
+    from ..stops import clean_stops
+
+    with clean_stops("the video being drawn is removed"):
+        return _render_stoppable(args)
+
+
+def _render_stoppable(args: argparse.Namespace) -> int:
     try:
         from .outputs import check_output_file, check_output_folder
         from .render import check_video_path
@@ -181,8 +233,9 @@ def _render(args: argparse.Namespace) -> int:
             from .model import load_trained
 
             module = load_trained(args.run, args.ckpt, args.steps)
+            overlap = _overlap(args, module)
             tracking, truth = _tracking(args, module)
-            recon = reconstruct(module, tracking, args.method, online=args.online, truth=truth)
+            recon = reconstruct(module, tracking, args.method, online=args.online, truth=truth, overlap=overlap)
         else:
             return _fail(ValueError("give --reconstruction FILE.npz, or --run/--ckpt with --input/--from-mocap"))
         written = render_all(recon, video, args.plots, args.still, stride=args.stride, start=args.start,
@@ -261,7 +314,40 @@ def _stream(args: argparse.Namespace) -> int:
     return 0
 
 
+def _demo(args: argparse.Namespace) -> int:
+    from ..metrics.functional import METRIC_INFO
+
+    try:
+        _check_numbers(args)
+        _threads(args, default=1)  # the model's part is small; a second thread beside other work only waits
+        from .demo import next_steps, run_demo
+
+        result = run_demo(args.out, args.run, args.mocap_root)
+    except _faults() as err:
+        return _fail(err)
+    print(f"demo: {result.frames} frames of {result.source} in {result.seconds:.0f} s")
+    if result.scores:
+        print("  against the mocap: " + ", ".join(f"{METRIC_INFO[k].name} {result.scores[k]:.2f} {METRIC_INFO[k].unit}"
+                                                 for k in ("mpjpe", "mpjre", "hand_pe", "jitter", "gt_jitter")))
+    else:
+        print("  (no mocap data found: the example CSV was reconstructed, unscored)")
+    print("wrote:")
+    for path in result.files:
+        print(f"  {path}")
+    print("next:")
+    for line in next_steps(result, args.run):
+        print(f"  {line}")
+    return 0
+
+
 def register(commands: argparse._SubParsersAction) -> None:
+    demo = commands.add_parser("demo", help="a minute's tour: reconstruct, score and draw the bundled example take")
+    demo.add_argument("--run", default="had_default", help="run folder or shipped run's name (default had_default)")
+    demo.add_argument("--out", default="runs/demo", help="output folder (default runs/demo)")
+    demo.add_argument("--mocap-root", help="the mocap data (default: $HAD_MOCAP_ROOT or ../shared/data/mocap)")
+    demo.add_argument("--threads", type=int, help="torch threads, at least 1 (default 1)")
+    demo.set_defaults(func=_demo)
+
     rec = commands.add_parser("reconstruct", help="tracking file (or mocap) -> full-body BVH and/or .npz")
     _add_model(rec)
     _add_input(rec)

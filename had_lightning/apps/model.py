@@ -17,6 +17,24 @@ from ..geometry import NUM_JOINTS, ROT6D_DIM, Joint, rot6d_to_matrix
 PRETRAINED_DIR = Path(__file__).resolve().parents[2] / "pretrained"
 
 
+def shipped_runs() -> list[str]:
+    """The names of the runs shipped under ``pretrained/`` (``had_default``, ``agrol``, ...)."""
+    return sorted(p.name for p in PRETRAINED_DIR.iterdir() if p.is_dir()) if PRETRAINED_DIR.is_dir() else []
+
+
+def resolve_run(run: str | Path) -> Path:
+    """What ``--run`` names -> its folder: a folder as it is, else a shipped run's name (``pretrained/``).
+    Neither: a FileNotFoundError line naming the shipped runs."""
+    path = Path(run)
+    if path.is_dir():
+        return path
+    shipped = PRETRAINED_DIR / str(run)
+    if path.name == str(run) and shipped.is_dir():  # a bare name, not a path that happens to be missing
+        return shipped
+    raise FileNotFoundError(f"no run folder {run} (nor a shipped run of that name; pretrained/ has: "
+                            f"{', '.join(shipped_runs())})")
+
+
 def load_trained(run: str | Path | None = None, ckpt: str | Path | None = None, steps: int | None = None):
     """The trained MotionModule of a run folder (best.ckpt, else last.ckpt) or a checkpoint, in eval mode.
 
@@ -29,7 +47,7 @@ def load_trained(run: str | Path | None = None, ckpt: str | Path | None = None, 
 
     if steps is not None and steps < 1:
         raise ValueError(f"--steps must be at least 1, got {steps}")
-    module = load_module(Path(ckpt) if ckpt else find_checkpoint(run))
+    module = load_module(Path(ckpt) if ckpt else find_checkpoint(resolve_run(run)))
     if steps is not None:
         module.cfg.sampler = replace(module.cfg.sampler, steps=steps)
     return module.eval()
@@ -41,13 +59,10 @@ def load_pretrained(name_or_path: str | Path, steps: int | None = None):
     path = Path(name_or_path)
     if path.suffix == ".ckpt":
         return load_trained(ckpt=path, steps=steps)
-    if path.is_dir():
-        return load_trained(run=path, steps=steps)
-    shipped = PRETRAINED_DIR / str(name_or_path)
-    if shipped.is_dir():
-        return load_trained(run=shipped, steps=steps)
-    names = sorted(p.name for p in PRETRAINED_DIR.iterdir() if p.is_dir()) if PRETRAINED_DIR.is_dir() else []
-    raise FileNotFoundError(f"{name_or_path}: not a run folder, a .ckpt, nor a shipped model (pretrained/: {names})")
+    if path.is_dir() or (PRETRAINED_DIR / str(name_or_path)).is_dir():
+        return load_trained(run=resolve_run(name_or_path), steps=steps)
+    raise FileNotFoundError(f"{name_or_path}: not a run folder, a .ckpt, nor a shipped model (pretrained/: "
+                            f"{shipped_runs()})")
 
 
 def default_method(module) -> str:

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from ..data.integrity import load_cached
 from ..evaluation import EvalResult, evaluate, head_aligned_positions, render_table
 from ..geometry import HANDS, TRACKER_NAMES, TRACKERS, Joint, matrix_to_quaternion, rot6d_to_matrix
 from ..metrics import protocol_metrics
@@ -88,9 +89,9 @@ def split_takes(cache, split: str = "test") -> list[Take]:
 
     takes = []
     for entry in cache.takes(split):
-        with np.load(cache.root / entry["file"]) as z:
-            rot = rot6d_to_matrix(torch.from_numpy(z["local_rot6d"]).double())
-            trans = torch.from_numpy(z["root_translation"]).double()
+        z = load_cached(cache.root, entry, ("local_rot6d", "root_translation"))  # checked: one line if corrupt
+        rot = rot6d_to_matrix(torch.from_numpy(z["local_rot6d"]).double())
+        trans = torch.from_numpy(z["root_translation"]).double()
         offsets = cache.skeleton_for(entry["take"]).double()
         tracking, _, _ = trackers_from_motion(rot, trans, offsets)
         takes.append(Take(entry["take"], tracking.positions, tracking.rotations, cache.features(entry), offsets))

@@ -1,8 +1,10 @@
 """The take-level flow: a whole take of tracking in, a 22-joint body out (BVH, ``.npz``).
 
 The steps are the protocol's (``evaluation.loop``): the 54-d input of every frame but
-the first (it has no velocity), the protocol's windows of N = ``cfg.data.window`` frames
-(``make_windows``, each window's noise seeded as ``MotionModule.predictor`` does), FK of
+the first (it has no velocity), windows of N = ``cfg.data.window`` frames (each window's
+noise seeded as ``MotionModule.predictor`` does; offline, neighbours overlap by
+``overlap`` rows and are crossfaded there, ``blend``, so the take has no seam every N
+rows; ``overlap=0`` gives the protocol's back-to-back ``make_windows``), FK of
 the predicted local rotations through the model's skeleton, and the body moved so that
 its head lands on the tracked head (the model does not predict the root translation;
 ``head_aligned_positions``). The root translation written out is what that move makes
@@ -10,7 +12,9 @@ of the pelvis. ``online=True`` gives every frame the pose of the causal reconstr
 (``online``: the window ending at it, one fixed noise) instead.
 
 The work goes chunk by chunk (``batch_size`` windows, or frames online), each chunk's
-input built from its own frames, so memory does not grow with the take and outputs are
+input built from its own frames (``tracking.frames(lo, hi)``: an in-memory ``Tracking``,
+or a ``tracking_stream.StreamedTracking`` that reads a CSV block by block, so the input
+need not be held either), so memory does not grow with the take and outputs are
 written as they come (:func:`reconstruct_to_files`); the numbers are those of the whole
 take at once (windows do not depend on each other). A take shorter than one window
 (N + 1 tracking frames) is padded at the front as the protocol pads it, with a warning;
@@ -28,8 +32,9 @@ from typing import Iterator
 import numpy as np
 import torch
 
-from ..evaluation.loop import make_windows
+from ..evaluation.loop import Window, make_windows
 from ..geometry import NUM_JOINTS, axis_angle_to_matrix
+from .blend import blended_pieces, check_overlap
 from .device import TrackingError
 from .model import check_method, default_method, load_trained, pose_from_rot6d  # noqa: F401 (re-exported)
 from .online import NoiseMode, causal_window_index, sampler_predictor
@@ -97,22 +102,39 @@ def check_take(tracking: Tracking, window: int) -> list[str]:
 
 def _sparse_rows(tracking: Tracking, lo: int, hi: int) -> torch.Tensor:
     """Protocol input rows lo .. hi - 1 (row r: tracking frames r and r + 1) -> (hi - lo, 54)."""
-    return sparse_from_trackers(tracking.positions[lo : hi + 1], tracking.rotations[lo : hi + 1])
+    _, positions, rotations = tracking.frames(lo, hi + 1)
+    return sparse_from_trackers(positions, rotations)
 
 
 def _stream_rows(tracking: Tracking, lo: int, hi: int) -> torch.Tensor:
     """The stream's rows of frames lo .. hi - 1 (frame 0: zero velocity) -> (hi - lo, 54)."""
     if lo == 0:
-        first = sparse_from_trackers(tracking.positions[[0, 0]], tracking.rotations[[0, 0]])
+        _, positions, rotations = tracking.frames(0, 1)
+        first = sparse_from_trackers(positions[[0, 0]], rotations[[0, 0]])
         return torch.cat([first, _sparse_rows(tracking, 0, hi - 1)])
     return _sparse_rows(tracking, lo - 1, hi - 1)
 
 
+def window_groups(num_rows: int, window: int, batch_size: int) -> Iterator[list[Window]]:
+    """``make_windows(num_rows, window)`` in groups of ``batch_size``, made as they are needed (a
+    10-hour take's plan is not held): the same windows, in order (tests/test_streamed_input.py)."""
+    if num_rows < window:
+        yield make_windows(num_rows, window)
+        return
+    group: list[Window] = []
+    for first_new in range(0, num_rows, window):
+        start = min(first_new, num_rows - window)  # as make_windows: the last one ends on the last row
+        group.append(Window(start=start, keep_from=first_new - start))
+        if len(group) == batch_size:
+            yield group
+            group = []
+    if group:
+        yield group
+
+
 def _offline_pieces(predictor, tracking: Tracking, window: int, batch_size: int) -> Iterator[tuple[int, torch.Tensor]]:
     """(first input row, (F, 132) 6D of rows first .. first + F - 1) per batch of protocol windows."""
-    plan = make_windows(tracking.num_frames - 1, window)
-    for first in range(0, len(plan), batch_size):
-        group = plan[first : first + batch_size]
+    for group in window_groups(tracking.num_frames - 1, window, batch_size):
         lo, hi = max(0, group[0].start), group[-1].start + window
         rows = _sparse_rows(tracking, lo, min(hi, tracking.num_frames - 1))
         batch = torch.stack([rows[w.frame_indices(window) - lo] for w in group]).float()  # (B, N, 54)
@@ -130,16 +152,31 @@ def _online_pieces(predictor, tracking: Tracking, window: int, batch_size: int) 
         yield a - 1, predictor(rows[index].float())[:, -1]
 
 
+def _pieces(predictor, tracking: Tracking, window: int, batch_size: int, online: bool, overlap: int
+            ) -> Iterator[tuple[int, torch.Tensor]]:
+    """The online, the protocol's (``overlap=0``, or a take of one window) or the blended offline pieces."""
+    rows = tracking.num_frames - 1
+    if online:
+        return _online_pieces(predictor, tracking, window, batch_size)
+    if overlap == 0 or rows <= window:
+        return _offline_pieces(predictor, tracking, window, batch_size)
+    return blended_pieces(predictor, lambda lo, hi: _sparse_rows(tracking, lo, hi), rows, window, overlap, batch_size)
+
+
 def reconstruct_chunks(module, tracking: Tracking, method: str | None = None, online: bool = False,
-                       truth: Truth | None = None, batch_size: int = 64, progress: bool = False) -> Iterator[Chunk]:
+                       truth: Truth | None = None, batch_size: int = 64, progress: bool = False,
+                       overlap: int | None = None) -> Iterator[Chunk]:
     """The take's poses in consecutive :class:`outputs.Chunk` s (module doc). ``progress``: frames done
-    on stderr (``progress.Progress``)."""
+    on stderr (``progress.Progress``). ``overlap``: rows neighbouring offline windows share and
+    crossfade over (``blend``; None: a quarter of the window); 0 gives the protocol's back-to-back
+    windows, seams and all."""
     method = check_method(module, method)
     window = int(module.cfg.data.window)
     check_take(tracking, window)
+    overlap = check_overlap(overlap, window)
     offsets = module.offsets.detach().double().cpu()
     predictor = sampler_predictor(module, method, NoiseMode.fixed) if online else module.predictor(method)
-    pieces = (_online_pieces if online else _offline_pieces)(predictor, tracking, window, batch_size)
+    pieces = _pieces(predictor, tracking, window, batch_size, online, overlap)
     total = tracking.num_frames - 1
     with Progress(total, "reconstruct", "frame", enabled=progress) as bar, torch.no_grad():
         for first, rot6d in pieces:
@@ -147,20 +184,22 @@ def reconstruct_chunks(module, tracking: Tracking, method: str | None = None, on
                 raise TrackingError(tracking.source, f"the model's output is not finite from input row {first} on "
                                     "(a broken checkpoint, or input far outside what it was trained on)")
             frames = slice(first + 1, first + 1 + rot6d.shape[0])  # tracking frames (row r is frame r + 1)
-            local, root, positions = pose_from_rot6d(rot6d.double().cpu(), offsets, tracking.positions[frames, 0])
+            time, tracker_positions, tracker_rotations = tracking.frames(frames.start, frames.stop)
+            local, root, positions = pose_from_rot6d(rot6d.double().cpu(), offsets, tracker_positions[:, 0])
             rows = slice(first, first + rot6d.shape[0])
-            yield Chunk(time=tracking.time[frames], local_rotations=local, root_translation=root, positions=positions,
-                        tracker_positions=tracking.positions[frames], tracker_rotations=tracking.rotations[frames],
+            yield Chunk(time=time, local_rotations=local, root_translation=root, positions=positions,
+                        tracker_positions=tracker_positions, tracker_rotations=tracker_rotations,
                         truth_rotations=None if truth is None else truth.local_rotations[rows],
                         truth_positions=None if truth is None else truth.positions[rows])
             bar.update(rot6d.shape[0])
 
 
 def reconstruct(module, tracking: Tracking, method: str | None = None, online: bool = False,
-                truth: Truth | None = None, batch_size: int = 64) -> Reconstruction:
-    """Run ``method`` (default: :func:`default_method`) of a trained module over a take, in memory."""
+                truth: Truth | None = None, batch_size: int = 64, overlap: int | None = None) -> Reconstruction:
+    """Run ``method`` (default: :func:`default_method`) of a trained module over a take, in memory
+    (``overlap``: as :func:`reconstruct_chunks`)."""
     notes = list(tracking.notes) + check_take(tracking, int(module.cfg.data.window))
-    chunks = list(reconstruct_chunks(module, tracking, method, online, truth, batch_size))
+    chunks = list(reconstruct_chunks(module, tracking, method, online, truth, batch_size, overlap=overlap))
 
     def cat(name: str) -> torch.Tensor:
         return torch.cat([getattr(c, name) for c in chunks])
@@ -185,7 +224,7 @@ class WrittenTake:
 
 def reconstruct_to_files(module, tracking: Tracking, outputs: list[Path], method: str | None = None,
                          online: bool = False, truth: Truth | None = None, batch_size: int = 64,
-                         progress: bool = False) -> WrittenTake:
+                         progress: bool = False, overlap: int | None = None) -> WrittenTake:
     """Reconstruct and write every output as the chunks come (all or none; see ``outputs.TakeWriter``).
 
     The outputs should have been checked (``outputs.check_take_outputs``) before the input was read."""
@@ -194,7 +233,7 @@ def reconstruct_to_files(module, tracking: Tracking, outputs: list[Path], method
     total_cm, count = 0.0, 0
     with TakeWriter(outputs, frames, module.offsets.detach().double().cpu(), method, tracking.fps,
                     truth is not None) as writer:
-        for chunk in reconstruct_chunks(module, tracking, method, online, truth, batch_size, progress):
+        for chunk in reconstruct_chunks(module, tracking, method, online, truth, batch_size, progress, overlap):
             writer.write(chunk)
             if truth is not None:
                 total_cm += float((chunk.positions - chunk.truth_positions).norm(dim=-1).sum()) * 100.0
@@ -240,16 +279,10 @@ def _convert_amc(path: Path, options, asf: str | Path | None):
     asf = Path(asf)
     if not asf.is_file():
         raise TrackingError(str(asf), "no such ASF file (--asf)")
-    if beside.resolve() == asf.resolve():
-        return convert_file(path, options)
-    # The reader finds the skeleton beside the motion: give it a folder where it is.
-    import shutil
-    import tempfile
+    # Read in place with that skeleton: every message names the user's own files.
+    from dataclasses import replace
 
-    with tempfile.TemporaryDirectory(prefix="had_amc_") as folder:
-        (Path(folder) / path.name).symlink_to(path.resolve())
-        shutil.copyfile(asf, Path(folder) / beside.name)
-        return convert_file(Path(folder) / path.name, options)
+    return convert_file(path, replace(options, asf=str(asf)))
 
 
 def _smplh_rest(options):

@@ -79,8 +79,19 @@ def _from_table(table: np.ndarray, source: str) -> RawTracking:
 
 def _read_csv(path: Path) -> RawTracking:
     """Row by row into float arrays (no list of the file's rows: a 10-hour file stays ~180 B a frame)."""
+    blocks = list(iter_csv_blocks(path))
+    table = np.concatenate(blocks) if blocks else np.empty((0, len(csv_columns())))
+    return _from_table(table, str(path))
+
+
+def iter_csv_blocks(path: str | Path, rows: int | None = None):
+    """The CSV's frames as (n, 22) float blocks in ``csv_columns`` order, ``rows`` at most each
+    (default ``CSV_BLOCK_ROWS``): reading a take this way holds one block, whatever its length.
+    Faults as :func:`read_tracking` (one ``TrackingError`` line naming the line and column)."""
+    path = Path(path)
+    rows = rows or CSV_BLOCK_ROWS
     wanted = csv_columns()
-    blocks, block, filled, index, header = [], None, 0, None, None
+    block, filled, index, header = None, 0, None, None
     with open(path, newline="", encoding="utf-8", errors="replace") as f:
         for line, row in enumerate(csv.reader(f), start=1):
             if not row or not any(c.strip() for c in row) or row[0].lstrip().startswith("#"):
@@ -96,9 +107,8 @@ def _read_csv(path: Path) -> RawTracking:
                 continue
             if len(row) < len(header):
                 raise TrackingError(str(path), f"line {line} has {len(row)} fields, the header {len(header)}")
-            if block is None or filled == block.shape[0]:
-                block, filled = np.empty((CSV_BLOCK_ROWS, len(wanted))), 0
-                blocks.append(block)
+            if block is None:
+                block, filled = np.empty((rows, len(wanted))), 0
             try:
                 block[filled] = [float(row[i]) if row[i].strip() else math.nan for i in index]
             except ValueError:
@@ -106,12 +116,19 @@ def _read_csv(path: Path) -> RawTracking:
                 raise TrackingError(str(path), f"line {line}, column {header[bad]}: {row[bad].strip()!r} is not a number") \
                     from None
             filled += 1
+            if filled == rows:
+                yield block
+                block = None
     if header is None:
         raise TrackingError(str(path), "empty file")
-    if blocks:
-        blocks[-1] = blocks[-1][:filled]
-    table = np.concatenate(blocks) if blocks else np.empty((0, len(wanted)))
-    return _from_table(table, str(path))
+    if block is not None and filled:
+        yield block[:filled]
+
+
+def split_table(table: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(n, 22) columns in ``csv_columns`` order -> time (n,), positions (n, 3, 3), quaternions (n, 3, 4)."""
+    per_tracker = table[:, 1:].reshape(-1, NUM_TRACKERS, 7)  # (n, 3, px py pz qx qy qz qw)
+    return table[:, 0], per_tracker[..., :3], per_tracker[..., 3:]
 
 
 #: Rows per block of the CSV reader.

@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..data.features import sparse_signal
-from ..geometry import NUM_JOINTS, TRACKER_NAMES, TRACKERS, forward_kinematics, matrix_to_quaternion, slerp_matrix
+from ..data.features import tracker_signal
+from ..geometry import TRACKER_NAMES, TRACKERS, forward_kinematics, matrix_to_quaternion, slerp_matrix
 from .device import NUM_TRACKERS, Calibration, Convention, TrackingError, to_model_world, tpose_calibration
 from .tracking_files import RawTracking, csv_columns, read_tracking, write_tracking  # noqa: F401 (re-exported)
 
@@ -40,6 +40,12 @@ MIN_QUATERNION_NORM = 1e-6
 #: encoding fault, a quaternion longer than this is not a rotation, a time stamp beyond
 #: this (seconds; Unix time is ~1.8e9) is not a time.
 MAX_POSITION_M = 1000.0
+#: A take beyond ``MAX_POSITION_M`` whose numbers, read as millimetres, all lie within
+#: this many metres of the origin (a room) is named as one in millimetres (``--unit mm``).
+MAX_ROOM_M = 10.0
+MM_TO_M = 0.001
+#: ... and whose typical tracker is this many of them from the origin (not one bad value).
+MIN_TYPICAL_MM = 100.0
 MAX_QUATERNION_NORM = 1000.0
 MAX_TIME_S = 1e11
 
@@ -66,6 +72,11 @@ class Tracking:
     def num_frames(self) -> int:
         return int(self.time.shape[0])
 
+    def frames(self, lo: int, hi: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Frames lo .. hi - 1: time (n,), positions (n, 3, 3), rotations (n, 3, 3, 3) (as
+        ``tracking_stream.StreamedTracking`` gives them: ``reconstruct`` reads either)."""
+        return self.time[lo:hi], self.positions[lo:hi], self.rotations[lo:hi]
+
     def sparse(self) -> torch.Tensor:
         """(T - 1, 54) the protocol's input (first frame dropped: it has no velocity)."""
         return sparse_from_trackers(self.positions, self.rotations)
@@ -76,13 +87,9 @@ class Tracking:
 
 
 def sparse_from_trackers(positions: torch.Tensor, rotations: torch.Tensor) -> torch.Tensor:
-    """(T, 3, 3) tracker positions, (T, 3, 3, 3) orientations -> (T - 1, 54) by ``sparse_signal``."""
-    frames = positions.shape[0]
-    all_rot = torch.eye(3, dtype=rotations.dtype).repeat(frames, NUM_JOINTS, 1, 1)  # (T, 22, 3, 3)
-    all_pos = torch.zeros(frames, NUM_JOINTS, 3, dtype=positions.dtype)
-    all_rot[:, list(TRACKERS)] = rotations
-    all_pos[:, list(TRACKERS)] = positions
-    return sparse_signal(all_rot, all_pos)
+    """(T, 3, 3) tracker positions, (T, 3, 3, 3) orientations -> (T - 1, 54), ``sparse_signal``'s
+    numbers without the 22-joint arrays (``features.tracker_signal``)."""
+    return tracker_signal(rotations, positions)
 
 
 # --- Checking and 60 fps --------------------------------------------------------------
@@ -95,25 +102,34 @@ def tracker_validity(positions: np.ndarray, quaternions: np.ndarray) -> np.ndarr
     return finite & (norms > MIN_QUATERNION_NORM)
 
 
-def check_plausible(time: np.ndarray, positions: np.ndarray, quaternions: np.ndarray, source: str = "") -> None:
+def check_plausible(time: np.ndarray, positions: np.ndarray, quaternions: np.ndarray, source: str = "",
+                    first_frame: int = 0) -> None:
     """One TrackingError line for the first finite number out of its plausible range
-    (``MAX_TIME_S``, ``MAX_POSITION_M``, ``MAX_QUATERNION_NORM``); NaN is a lost sample, not checked here."""
+    (``MAX_TIME_S``, ``MAX_POSITION_M``, ``MAX_QUATERNION_NORM``); NaN is a lost sample, not checked here.
+    ``first_frame``: the take's frame number of row 0 (a block of a longer take)."""
     big_time = np.abs(time) > MAX_TIME_S
     if big_time.any():
         i = int(np.argmax(big_time))
-        raise TrackingError(source, f"frame {i}: time stamp {time[i]:.6g} s is beyond {MAX_TIME_S:g} s (seconds expected)")
+        raise TrackingError(source, f"frame {first_frame + i}: time stamp {time[i]:.6g} s is beyond {MAX_TIME_S:g} s "
+                            "(seconds expected)")
     with np.errstate(invalid="ignore"):
         far = (np.abs(positions) > MAX_POSITION_M) & np.isfinite(positions)  # (T, 3, 3)
         norms = np.linalg.norm(np.where(np.isfinite(quaternions), quaternions, 0.0) / MAX_QUATERNION_NORM, axis=-1)
     if far.any():
         i, k, _ = (int(v) for v in np.argwhere(far)[0])
         value = positions[i, k][np.abs(positions[i, k]) > MAX_POSITION_M][0]
-        raise TrackingError(source, f"frame {i}: {TRACKER_NAMES[k]} position {value:.6g} is beyond +-{MAX_POSITION_M:g} m "
-                            "(metres expected)")
+        finite = np.where(np.isfinite(positions), positions, np.nan)
+        with np.errstate(all="ignore"):  # 1e300 overflows the norm: it is not millimetres anyway
+            typical = float(np.nanmedian(np.linalg.norm(finite, axis=-1)))  # NaN rows stay NaN: not counted
+            reach = float(np.nanmax(np.abs(finite)))
+        in_mm = typical >= MIN_TYPICAL_MM and reach * MM_TO_M <= MAX_ROOM_M
+        hint = ": the positions look like millimetres: pass --unit mm" if in_mm else ""
+        raise TrackingError(source, f"frame {first_frame + i}: {TRACKER_NAMES[k]} position {value:.6g} is beyond +-{MAX_POSITION_M:g} m "
+                            f"(metres expected){hint}")
     long = norms > 1.0
     if long.any():
         i, k = (int(v) for v in np.argwhere(long)[0])
-        raise TrackingError(source, f"frame {i}: {TRACKER_NAMES[k]} quaternion has length {float(norms[i, k]) * MAX_QUATERNION_NORM:.6g}, "
+        raise TrackingError(source, f"frame {first_frame + i}: {TRACKER_NAMES[k]} quaternion has length {float(norms[i, k]) * MAX_QUATERNION_NORM:.6g}, "
                             f"beyond {MAX_QUATERNION_NORM:g}: not a rotation")
 
 
@@ -222,8 +238,13 @@ def resample_tracking(time: torch.Tensor, positions: torch.Tensor, rotations: to
 
 def load_tracking(path: str | Path, convention: Convention = Convention.amass, fill_gaps: bool = False,
                   calibration: Calibration | None = None, tpose_frame: int | None = None) -> Tracking:
-    """read_tracking + prepare_tracking + :func:`load_calibration_frame`."""
-    return load_calibration_frame(prepare_tracking(read_tracking(path), convention, fill_gaps, calibration), tpose_frame)
+    """read_tracking + prepare_tracking + :func:`load_calibration_frame` + the ``plausibility`` checks."""
+    from .plausibility import QuatOrder, check_body
+
+    raw = read_tracking(path)
+    tracking = load_calibration_frame(prepare_tracking(raw, convention, fill_gaps, calibration), tpose_frame)
+    check_body(tracking, raw.positions, raw.quaternions, convention, QuatOrder.xyzw, calibration)
+    return tracking
 
 
 def load_calibration_frame(tracking: Tracking, tpose_frame: int | None) -> Tracking:

@@ -28,7 +28,53 @@ def register(subparsers) -> None:
     bench.add_argument("--cache", help="prepared data for those checks and the data loader (default: the run's own)")
     bench.add_argument("--compile", action="store_true", help="add the torch.compile study (cold cache, ~3 min more)")
     bench.add_argument("--no-training", action="store_true", help="skip the training measurements")
+    bench.add_argument("--training-speedup", action="store_true",
+                       help="only the training samples/s of each way of running (1 process, compiled, 2 DDP "
+                            "processes), merged into --out (default bench.json) as training_ways/training_speedup")
+    bench.add_argument("--methods", default="had,agrol,agrol_mlp,avatarposer",
+                       help="with --training-speedup: the methods, comma-separated")
     bench.set_defaults(func=_bench)
+
+
+def merge_training_speedup(bench: dict, result: dict) -> dict:
+    """``bench`` (bench.json's dict) with ``result``'s methods put in (the others kept, with
+    the setup of the run that measured each: ``training_speedup_setup[method]``)."""
+    for key in ("training_ways", "training_speedup"):
+        bench.setdefault(key, {}).update(result[key])
+    setups = bench.get("training_speedup_setup", {})
+    if "baseline" in setups:  # one setup for all methods (before per-method setups)
+        setups = {m: setups for m in bench["training_ways"]}
+    setups.update({m: result["training_speedup_setup"] for m in result["training_ways"]})
+    bench["training_speedup_setup"] = setups
+    return bench
+
+
+def _training_speedup(args: argparse.Namespace) -> int:
+    """``bench --training-speedup``: bench.json's training_* keys, with this run's machine."""
+    from ..config import Method, load_config
+    from .speedup import training_speedup
+    from .suite import machine
+
+    try:
+        methods = [Method(m) for m in args.methods.split(",")]
+    except ValueError:
+        print(f"error: --methods {args.methods}: each must be one of {', '.join(m.value for m in Method)}",
+              file=sys.stderr)
+        return 2
+    out = Path(args.out or "bench.json")
+    command = "python -m had_lightning bench" + "".join(f" {a}" for a in sys.argv[2:])
+    cfg = load_config([], ["train.compile=false"])  # each way sets its own
+    result = training_speedup(cfg, methods)
+    result["training_speedup_setup"].update(command=command, machine=machine())
+    for method, ways in result["training_ways"].items():
+        for name, way in ways.items():
+            print(f"{method:12s} {name:15s} {way['samples_per_s']:7.1f} samples/s  x{way['speedup']:.2f}  "
+                  f"loss {way['loss']:.5f} (rel. diff {way['loss_rel_diff']:.1e})")
+    bench = json.loads(out.read_text()) if out.exists() else {}
+    merge_training_speedup(bench, result)
+    out.write_text(json.dumps(bench, indent=1, allow_nan=False) + "\n")
+    print(f"wrote training_ways and training_speedup into {out}")
+    return 0
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -40,6 +86,8 @@ def _bench(args: argparse.Namespace) -> int:
     if args.threads is not None and args.threads < 1:
         print(f"error: --threads {args.threads}: need a positive number of threads", file=sys.stderr)
         return 2
+    if args.training_speedup:
+        return _training_speedup(args)
     out = Path(args.out) if args.out else (None if args.quick else Path("bench.json"))
     if out is not None and (out.is_dir() or not os.access(out.parent if str(out.parent) else Path("."), os.W_OK)):
         print(f"error: --out {out}: not a writable file path", file=sys.stderr)

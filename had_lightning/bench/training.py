@@ -121,15 +121,17 @@ def lightning_steps(module: MotionModule, loader, cfg: ExperimentConfig) -> list
     return timer.cycles
 
 
-def plain_step(module: MotionModule, cfg: ExperimentConfig, batch: dict[str, torch.Tensor]):
+def plain_step(module: MotionModule, cfg: ExperimentConfig, batch: dict[str, torch.Tensor], losses_of=None):
     """One plain PyTorch training step of ``module`` as ``fit`` takes it (the module's losses in
     the config's precision, backward, the module's gradient clip, the optimiser), as a
-    callable returning the loss; the optimiser is made once, here."""
+    callable returning the loss; the optimiser is made once, here. ``losses_of``: batch ->
+    {name: loss} (default: the module's own; a DDP wrapper of them all-reduces the grads)."""
     optimizer = module.configure_optimizers()
     optimizer = optimizer["optimizer"] if isinstance(optimizer, dict) else optimizer
     bf16 = str(cfg.train.precision).startswith("bf16")
     clip = cfg.train.optim.grad_clip
-    losses_of = module._diffusion_losses if module.is_diffusion else module._regression_losses
+    if losses_of is None:
+        losses_of = module._diffusion_losses if module.is_diffusion else module._regression_losses
 
     def step() -> float:
         with torch.autocast("cpu", torch.bfloat16, enabled=bf16):

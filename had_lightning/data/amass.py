@@ -28,6 +28,8 @@ BODY_POSE_DIM = NUM_JOINTS * AXIS_ANGLE_DIM  # 66: root orientation + 21 body jo
 #: The rate's key: SMPL-H AMASS files say ``mocap_framerate``, the SMPL-X release ``mocap_frame_rate``.
 FRAMERATE_KEYS = ("mocap_framerate", "mocap_frame_rate")
 MODEL_KEYS = ("v_template", "J_regressor", "kintree_table")
+#: The first bytes of every ``.npz`` (a zip archive's local file header).
+ZIP_MAGIC = b"PK\x03\x04"
 
 
 def read_smplh_rest_joints(model_path: str | Path) -> np.ndarray:
@@ -114,6 +116,39 @@ def read_amass(
         source_path=path_str,
         skeleton_kind="amass",
     )
+
+
+def check_amass_file(path: str | Path, content: bytes | None = None) -> None:
+    """A ``MocapError`` unless the file is an ``.npz`` archive holding an AMASS take's arrays.
+
+    Only the archive's directory is read: this runs before the SMPL-H model is asked for,
+    so a file that is no take (text renamed ``.npz``, an AMASS ``shape.npz``) says so.
+    """
+    path_str = str(path)
+    try:
+        if content is None:
+            with open(path_str, "rb") as handle:
+                head = handle.read(len(ZIP_MAGIC))
+        else:
+            head = content[: len(ZIP_MAGIC)]
+    except OSError as error:
+        raise MocapError(path_str, f"cannot read the file ({error.strerror or error})") from error
+    if head != ZIP_MAGIC:
+        kind = "a text file" if head and all(32 <= b < 127 or b in (9, 10, 13) for b in head) else "not a zip archive"
+        raise MocapError(path_str, f"not an .npz archive ({kind}); an AMASS take is a .npz of poses, trans, mocap_framerate")
+    try:
+        with np.load(path_str if content is None else io.BytesIO(content), allow_pickle=False) as archive:
+            names = set(archive.files) if isinstance(archive, np.lib.npyio.NpzFile) else None
+    except (OSError, ValueError, EOFError, pickle.UnpicklingError) as error:
+        raise MocapError(path_str, f"not an .npz archive ({str(error).splitlines()[0] if str(error) else type(error).__name__})"
+                         ) from error
+    if names is None:
+        raise MocapError(path_str, "a single .npy array, not an .npz archive of an AMASS take")
+    if not names & set(FRAMERATE_KEYS):
+        raise MocapError(path_str, "no mocap_framerate: skipped as a shape file (AMASS shape.npz), not a take")
+    missing = [key for key in ("poses", "trans") if key not in names]
+    if missing:
+        raise MocapError(path_str, f"not an AMASS take: no {missing} array(s)")
 
 
 def _load_npz(

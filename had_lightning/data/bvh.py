@@ -8,10 +8,10 @@ line: the file, then the fault):
   listed axis outermost), with or without position channels;
 * position channels *replace* the joint's OFFSET on their axes (as MotionBuilder and
   Blender read them): the root's are its world position per frame; on any other joint
-  they must hold one value for the whole take (studio exports, bandai2's among them,
-  write the bone's translation on every joint), which becomes the joint's offset.
-  ``SourceMotion`` has no per-frame translation below the root, so a joint whose
-  position moves is a fault naming the joint and by how much;
+  a value constant over the take (studio exports, bandai2's among them, write the
+  bone's translation on every joint) becomes the joint's offset, and a moving one is
+  that joint's local translation in each frame (``SourceMotion.joint_offsets``; some
+  Bandai-Namco clips move ``Hips`` below a ``joint_Root`` this way);
 * a dummy root (all of its channels zero over the take, one child joint: bandai2's
   ``joint_Root``) is folded away and its child, the pelvis, becomes the root;
 * ``End Site`` blocks become joints named ``<parent>_end`` with identity rotation;
@@ -42,7 +42,7 @@ from .bvh_channels import (  # noqa: F401 (the limits are re-exported)
     MAX_ABS_DEGREES,
     MAX_ABS_POSITION,
     _check_magnitudes,
-    _constant_joint_positions,
+    _joint_offsets,
     _fold_dummy_root,
     _Joint,
     _local_rotations,
@@ -109,7 +109,7 @@ def read_bvh(
 
     rotations = _local_rotations(joints, values)  # (T, J, 3, 3)
     joints, rotations = _fold_dummy_root(joints, values, rotations)
-    offsets = _constant_joint_positions(joints, values, path_str)  # (J, 3) file units
+    offsets, moving = _joint_offsets(joints, values)  # (J, 3), (T, J, 3) or None; file units
     motion = SourceMotion(
         skeleton=SourceSkeleton(names=[j.name for j in joints], parents=[j.parent for j in joints], offsets=offsets),
         local_rotations=rotations,
@@ -118,6 +118,7 @@ def read_bvh(
         up_axis=UP_AXIS,
         source_path=path_str,
         skeleton_kind=skeleton_kind,
+        joint_offsets=moving,
     )
     if unit_scale is not None:
         if not unit_scale > 0:

@@ -13,6 +13,7 @@ from .motion import MocapError
 #: Non-root position channels whose spread over the take is below this (file units,
 #: relative to the bone's length, at least 1e-3 absolute) count as constant: print
 #: rounding, not motion (bandai2's are constant to the last of their six decimals).
+#: Beyond it the joint translates: its offset is given per frame.
 CONSTANT_TOLERANCE: float = 1e-3
 #: A rotation channel beyond this many degrees, or a position channel beyond this many
 #: file units (10 km in millimetres), is not motion capture but a broken value (1e308).
@@ -88,9 +89,16 @@ def _root_position(root: _Joint, values: np.ndarray) -> np.ndarray:
     return position
 
 
-def _constant_joint_positions(joints: list[_Joint], values: np.ndarray, path: str) -> np.ndarray:
-    """(J, 3) offsets: OFFSET, replaced on each axis by a constant position channel; moving ones fail."""
+def _joint_offsets(joints: list[_Joint], values: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """Rest offsets (J, 3) and, if a joint below the root translates, per-frame offsets (T, J, 3).
+
+    A position channel replaces the OFFSET on its axis (as MotionBuilder and Blender read
+    it). The rest offset takes its mean over the take; when its spread is beyond
+    ``CONSTANT_TOLERANCE`` the joint moves, and every frame's offset is its channels'
+    values there (forward kinematics applies them as the joint's local translation).
+    """
     offsets = np.stack([joint.offset for joint in joints])  # (J, 3) file units
+    moving: list[tuple[int, int, int]] = []  # (joint, axis, column)
     for j, joint in enumerate(joints[1:], start=1):
         columns = _position_columns(joint)
         if not columns:
@@ -98,16 +106,13 @@ def _constant_joint_positions(joints: list[_Joint], values: np.ndarray, path: st
         for axis, column in columns.items():
             offsets[j, axis] = values[:, column].mean()
         tolerance = max(CONSTANT_TOLERANCE, CONSTANT_TOLERANCE * float(np.linalg.norm(offsets[j])))
-        for axis, column in columns.items():
-            spread = float(np.ptp(values[:, column]))
-            if spread > tolerance:
-                name = "XYZ"[axis]
-                raise MocapError(
-                    path,
-                    f"joint {joint.name} has moving position channels ({name}position moves by {spread:.4g} file "
-                    f"units over the take); only the root may translate",
-                )
-    return offsets
+        moving += [(j, axis, column) for axis, column in columns.items() if float(np.ptp(values[:, column])) > tolerance]
+    if not moving:
+        return offsets, None
+    per_frame = np.broadcast_to(offsets, (values.shape[0], *offsets.shape)).copy()  # (T, J, 3)
+    for j, axis, column in moving:
+        per_frame[:, j, axis] = values[:, column]
+    return offsets, per_frame
 
 
 def _local_rotations(joints: list[_Joint], values: np.ndarray) -> np.ndarray:

@@ -3,7 +3,8 @@
 Layout of a cache folder::
 
     manifest.json        one entry per source file: take id, source file, fps, frames,
-                         minutes, split, skeleton mapping, fingerprint (or its error)
+                         minutes, split, skeleton mapping, fingerprint, the take file's
+                         checksum (or its error)
     sequences/<id>.npz   local_rot6d (T, 22, 6), root_translation (T, 3), offsets (22, 3)
     skeleton.npz         offsets (22, 3): the canonical skeleton (mean over training takes)
     stats.npz            mean, std (132,): target normalisation from the training split
@@ -12,7 +13,10 @@ Sources are folders or zip archives (``sources.py``; members are read in place).
 file is written to a temporary name and renamed into place, so an interruption or a bad
 input never leaves a half-written entry, and no value that is not finite is written.
 Unchanged inputs (a file's size and mtime, a zip member's size and CRC-32, the reader
-options and the converter version) are skipped on the next run.
+options and the converter version) are skipped on the next run, as long as their take
+file still matches its checksum (``integrity``): a missing or corrupt take is converted
+again, and so is nothing else. A run that is killed keeps the takes it finished (the
+journal of ``integrity``) and the next run reuses them; SIGTERM/SIGINT stop it cleanly.
 """
 
 from __future__ import annotations
@@ -32,12 +36,14 @@ import torch
 
 from ..geometry import MOTION_DIM, matrix_to_rot6d
 from ..threads import torch_threads
+from ..stops import clean_stops
 from .convert import ReaderOptions, check_values, convert_file, read_any, read_source  # noqa: F401 (re-exported)
 from .motion import MocapError, Motion22
+from .integrity import Journal, entry_intact, file_checksum, load_arrays, read_journal
 from .resample import joint_jumps
 from .retarget import load_mapping
 from .sources import MOTION_SUFFIXES, MotionItem, SourceError, content_hash, discover  # noqa: F401 (re-exported)
-from .splits import EXCLUDED, SIDES, SplitSpec, assign_sides
+from .splits import EXCLUDED, SIDES, SplitSpec, assign_sides, check_split_matches
 from .summary import format_summary, summary_rows  # noqa: F401 (re-exported)
 from .units import check_unit
 
@@ -65,6 +71,7 @@ class TakeEntry:
     note: str = ""
     max_jump_deg: float = 0.0  # largest joint rotation change between two frames: flags broken files
     source: str = ""  # the first folder of the take id (cmu, bandai2): ``data info`` sums minutes by it
+    checksum: str = ""  # SHA-1 of the take file (``integrity``): reading it checks it
 
 
 @dataclass
@@ -115,12 +122,17 @@ def atomic_write(path: Path, write: Callable[[str], None]) -> None:
         raise
 
 
-def _save_npz(path: Path, **arrays) -> None:
+def _save_npz(path: Path, **arrays) -> str:
+    """Write the arrays atomically; returns the file's checksum."""
+    digest = []
+
     def write(tmp: str) -> None:
         with open(tmp, "wb") as f:
             np.savez(f, **arrays)
+        digest.append(file_checksum(Path(tmp)))
 
     atomic_write(path, write)
+    return digest[0]
 
 
 def prepare(
@@ -142,7 +154,9 @@ def prepare(
     out = Path(out)
     # Conversion is many small tensor ops: one thread is as fast on an idle machine and
     # up to 10x faster on a busy one (measured), so prepare runs single-threaded.
-    with torch_threads(1):
+    stopped = ("takes finished so far are kept and the next `data prepare` reuses them; nothing half-written "
+               "is left")
+    with torch_threads(1), clean_stops(stopped):
         return _prepare(sources, out, split, options, progress, max(1, min(int(workers), MAX_WORKERS)))
 
 
@@ -163,6 +177,9 @@ def _prepare(sources: list[Path], out: Path, split: SplitSpec, options: ReaderOp
         old = {e["take"]: e for e in load_manifest(out)["takes"]} if (out / "manifest.json").exists() else {}
     except ValueError:
         old = {}  # an unreadable manifest: convert everything again and write a good one
+    journal = read_journal(out)  # takes a killed run stored after the manifest it left
+    old.update(journal)
+    mappings = [load_mapping(m) for m in options.mappings]  # the options' faults first, then the sources'
     items = discover(sources)
     left_out = Counter(item.take.split("/", 1)[0] for item in items if split.leaves_out(item.take))
     items = [item for item in items if not split.leaves_out(item.take)]
@@ -171,16 +188,17 @@ def _prepare(sources: list[Path], out: Path, split: SplitSpec, options: ReaderOp
         counts = Counter(ids)
         raise SourceError(f"take ids collide across sources: {sorted(i for i, n in counts.items() if n > 1)[:5]}")
     sides = assign_sides(split, ids)
+    split_notes = check_split_matches(split, ids, sides)  # refuses before anything is written
     rest_joints = None
     if options.smplh_model and any(item.suffix == ".npz" and sides[item.take] != EXCLUDED for item in items):
         from .amass import read_smplh_rest_joints
 
         rest_joints = read_smplh_rest_joints(options.smplh_model)
-    mappings = [load_mapping(m) for m in options.mappings]
     check_writable(out)  # the last check before any conversion
 
-    report = PrepareReport()
+    report = PrepareReport(notes=split_notes)
     todo: list[tuple[MotionItem, TakeEntry]] = []
+    resumed, repaired = 0, []
     for item in items:
         side = sides[item.take]
         entry = TakeEntry(take=item.take, source_file=item.name if item.member else str(item.path.resolve()),
@@ -191,25 +209,53 @@ def _prepare(sources: list[Path], out: Path, split: SplitSpec, options: ReaderOp
             continue
         entry.fingerprint = _fingerprint(item, options)
         previous = old.get(item.take)
-        if previous and previous.get("fingerprint") == entry.fingerprint and previous.get("file") and (out / previous["file"]).exists():
-            kept = TakeEntry(**{k: previous[k] for k in TakeEntry.__dataclass_fields__ if k in previous})
-            kept.split, kept.source = side, entry.source
-            report.entries[-1] = kept
-            report.reused += 1
-            continue
+        if previous and previous.get("fingerprint") == entry.fingerprint and previous.get("file"):
+            if _still_good(out, previous):
+                kept = TakeEntry(**{k: previous[k] for k in TakeEntry.__dataclass_fields__ if k in previous})
+                kept.split, kept.source = side, entry.source
+                report.entries[-1] = kept
+                report.reused += 1
+                resumed += item.take in journal
+                continue
+            repaired.append(item.take)
         todo.append((item, entry))
+    if resumed:
+        report.notes.append(f"reused {resumed} take(s) that an interrupted `data prepare` had finished")
+    if repaired:
+        report.notes.append(f"re-converted {len(repaired)} take(s) whose cached file was missing or corrupt "
+                            f"({', '.join(repaired[:3])}{', ...' if len(repaired) > 3 else ''})")
 
-    for (item, entry), result in zip(todo, _convert_all([i for i, _ in todo], options, rest_joints, mappings,
-                                                        workers, progress)):
-        if isinstance(result, str):
-            entry.error = result
-            continue
-        _store(out, entry, result)
-        report.converted += 1
+    stored = Journal(out)
+    try:
+        for (item, entry), result in zip(todo, _convert_all([i for i, _ in todo], options, rest_joints, mappings,
+                                                            workers, progress)):
+            if isinstance(result, str):
+                entry.error = result
+                continue
+            _store(out, entry, result)
+            if entry.file:
+                stored.add(asdict(entry))
+            report.converted += 1
+    finally:
+        stored.close()
     report.notes += _frame_rate_notes(report.entries)
     report.left_out = dict(left_out)
     _write_dataset_files(out, report, split)
+    stored.finish()
     return report
+
+
+def _still_good(out: Path, previous: dict) -> bool:
+    """Whether a reusable entry's file is intact; an entry from before checksums gets one if it reads."""
+    if previous.get("checksum"):
+        return entry_intact(out, previous)
+    path = out / previous["file"]
+    try:
+        load_arrays(path, ("local_rot6d", "root_translation", "offsets"))
+        previous["checksum"] = file_checksum(path)
+    except (ValueError, OSError):
+        return False
+    return True
 
 
 def _convert_all(items: list[MotionItem], options: ReaderOptions, rest_joints, mappings, workers: int, progress: bool):
@@ -223,14 +269,18 @@ def _convert_all(items: list[MotionItem], options: ReaderOptions, rest_joints, m
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                                 initializer=_worker_init) as pool:
+        pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init)
+        try:
             results = pool.map(_convert_one, items, [options] * len(items), [rest_joints] * len(items),
                                [mappings] * len(items), chunksize=16)
             for result in results:
                 if bar is not None:
                     bar.update()
                 yield result
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)  # a stop does not wait for the remaining files
+            raise
+        pool.shutdown()
     else:
         for item in items:
             result = _convert_one(item, options, rest_joints, mappings)
@@ -262,7 +312,7 @@ def _store(out: Path, entry: TakeEntry, motion: Motion22) -> None:
     if bad:  # check_values saw float64; float32 can still overflow
         entry.error = f"{entry.source_file}: non-finite {', '.join(bad)} after conversion; not cached"
         return
-    _save_npz(out / rel, **arrays)
+    entry.checksum = _save_npz(out / rel, **arrays)
     entry.file = rel
     entry.mapping = motion.meta.get("mapping", "")
     entry.source_fps = float(motion.meta.get("source_fps", motion.fps))
@@ -315,10 +365,10 @@ def _write_dataset_files(out: Path, report: PrepareReport, split: SplitSpec) -> 
 def _training_frames(out: Path, train: list[TakeEntry], offsets: list | None = None):
     """Yield each training take's (T - 1, 132) float64 targets (and collect its offsets)."""
     for e in train:
-        with np.load(out / e.file) as z:
-            if offsets is not None:
-                offsets.append(z["offsets"].astype(np.float64))
-            yield z["local_rot6d"][1:].reshape(-1, MOTION_DIM).astype(np.float64)
+        z = load_arrays(out / e.file, ("local_rot6d", "offsets"), what=f"the cached file of take {e.take}")
+        if offsets is not None:
+            offsets.append(z["offsets"].astype(np.float64))
+        yield z["local_rot6d"][1:].reshape(-1, MOTION_DIM).astype(np.float64)
 
 
 def load_manifest(cache: Path) -> dict:

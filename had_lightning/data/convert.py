@@ -29,6 +29,8 @@ class ReaderOptions:
     # or a name of ``units.UNITS``, which wins over the mapping's. ASF files state their
     # unit and AMASS is metres: both ignore it.
     unit: str = "auto"
+    # The ASF skeleton of an ``.amc`` file on disk (None: the subject's ``.asf`` beside it).
+    asf: str | None = None
 
 
 def _item(path: Path | MotionItem) -> MotionItem:
@@ -70,11 +72,14 @@ def read_source(
             if sibling is None:
                 raise MocapError(name, "no ASF skeleton beside it in the zip (looked for SUBJECT.asf)")
             asf = read_asf(sibling.name, text=sibling.read_bytes().decode("utf-8", errors="replace"))
+        elif options.asf is not None:
+            asf = options.asf
         source = read_amc(name if item.member else item.path, asf, fps=options.fps, text=text)
     elif suffix == ".npz":
-        from .amass import read_amass
+        from .amass import check_amass_file, read_amass
 
         if rest_joints is None:
+            check_amass_file(name if item.member else item.path, content)  # a text file is no take: say so first
             raise MocapError(name, "an AMASS file needs the SMPL-H model: pass --smplh PATH")
         source = read_amass(name if item.member else item.path, rest_joints, fps=options.fps, content=content)
     else:

@@ -86,12 +86,16 @@ class MotionDataModule(L.LightningDataModule):
         # Over several processes each takes every world_size-th index in order (we build the
         # sampler, as Lightning's own would shuffle), so two processes with half the batch
         # train on exactly the samples of one process with the whole batch.
-        sampler = None
+        # data.batch_size is the optimiser's batch: each of W processes loads batch_size / W.
+        sampler, world = None, 1
         trainer = getattr(self, "trainer", None)
         if trainer is not None and trainer.world_size > 1:
-            sampler = DistributedSampler(self.train_set, num_replicas=trainer.world_size, rank=trainer.global_rank,
+            world = trainer.world_size
+            sampler = DistributedSampler(self.train_set, num_replicas=world, rank=trainer.global_rank,
                                          shuffle=False, drop_last=True)
-        return DataLoader(self.train_set, batch_size=self.config.batch_size, shuffle=False, sampler=sampler,
+        if self.config.batch_size % world:
+            raise ValueError(f"data.batch_size {self.config.batch_size} does not split over {world} processes")
+        return DataLoader(self.train_set, batch_size=self.config.batch_size // world, shuffle=False, sampler=sampler,
                           num_workers=self.config.num_workers, drop_last=True,
                           persistent_workers=self.config.num_workers > 0)
 

@@ -12,6 +12,7 @@ from torch.utils.data import Dataset
 
 from ..geometry import rot6d_to_matrix
 from .cache import load_manifest
+from .integrity import load_arrays, load_cached
 from .features import SequenceFeatures, sequence_features
 
 
@@ -43,6 +44,9 @@ class MotionCache:
     normalisation to use instead of the folder's ``skeleton.npz`` / ``stats.npz`` (a
     trained run brings its own: scoring it on a folder without training takes needs no
     statistics of that folder). Without them the folder must hold both files.
+
+    Every file is checked as it is read (``integrity``): a missing or corrupt one is one
+    ``integrity.CacheError`` line naming it and the repair.
     """
 
     def __init__(self, root: str | Path, skeleton: SkeletonPolicy = SkeletonPolicy.canonical,
@@ -56,16 +60,16 @@ class MotionCache:
             skel_path = self.root / "skeleton.npz"
             if not skel_path.exists():
                 raise FileNotFoundError(f"{self.root}: no skeleton.npz (the split has no training takes?)")
-            with np.load(skel_path) as z:
-                self.offsets = torch.from_numpy(z["offsets"]).double()  # (22, 3) canonical skeleton
+            z = load_arrays(skel_path, ("offsets",), what="the canonical skeleton")
+            self.offsets = torch.from_numpy(z["offsets"]).double()  # (22, 3) canonical skeleton
         if normalizer is not None:
             self.normalizer = normalizer
         else:
             stats_path = self.root / "stats.npz"
             if not stats_path.exists():
                 raise FileNotFoundError(f"{self.root}: no stats.npz (the split has no training takes?)")
-            with np.load(stats_path) as z:
-                self.normalizer = Normalizer(torch.from_numpy(z["mean"]), torch.from_numpy(z["std"]))
+            z = load_arrays(stats_path, ("mean", "std"), what="the normalisation statistics")
+            self.normalizer = Normalizer(torch.from_numpy(z["mean"]), torch.from_numpy(z["std"]))
         self._features: dict[str, SequenceFeatures] = {}
 
     def takes(self, split: str) -> list[dict]:
@@ -75,10 +79,10 @@ class MotionCache:
         """The take's sparse input, target and world positions (cached after the first call)."""
         take = entry["take"]
         if take not in self._features:
-            with np.load(self.root / entry["file"]) as z:
-                rot = rot6d_to_matrix(torch.from_numpy(z["local_rot6d"]).double())  # (T, 22, 3, 3)
-                trans = torch.from_numpy(z["root_translation"]).double()
-                own = torch.from_numpy(z["offsets"]).double()
+            z = load_cached(self.root, entry, ("local_rot6d", "root_translation", "offsets"))
+            rot = rot6d_to_matrix(torch.from_numpy(z["local_rot6d"]).double())  # (T, 22, 3, 3)
+            trans = torch.from_numpy(z["root_translation"]).double()
+            own = torch.from_numpy(z["offsets"]).double()
             offsets = self.offsets if self.policy is SkeletonPolicy.canonical else own
             self._features[take] = sequence_features(take, rot, trans, offsets)
         return self._features[take]
@@ -91,8 +95,7 @@ class MotionCache:
         if self.policy is SkeletonPolicy.canonical:
             return self.offsets
         entry = next(e for e in self.manifest["takes"] if e["take"] == take)
-        with np.load(self.root / entry["file"]) as z:
-            return torch.from_numpy(z["offsets"]).double()
+        return torch.from_numpy(load_cached(self.root, entry, ("offsets",))["offsets"]).double()
 
 
 class CropDataset(Dataset):

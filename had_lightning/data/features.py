@@ -36,8 +36,11 @@ def sparse_signal(global_rotations: torch.Tensor, positions: torch.Tensor) -> to
     global position (9) | position velocity p(t) - p(t-1) in metres per frame (9).
     Frame 0 has no velocity and is dropped. Not normalised.
     """
-    rot = global_rotations[:, TRACKERS]  # (T, 3, 3, 3)
-    pos = positions[:, TRACKERS]  # (T, 3, 3)
+    return tracker_signal(global_rotations[:, TRACKERS], positions[:, TRACKERS])
+
+
+def tracker_signal(rot: torch.Tensor, pos: torch.Tensor) -> torch.Tensor:
+    """:func:`sparse_signal` from the trackers alone: (T, 3, 3, 3) orientations, (T, 3, 3) positions -> (T - 1, 54)."""
     orientation = matrix_to_rot6d(rot[1:]).flatten(1)  # (T-1, 18)
     rot_velocity = matrix_to_rot6d(rot[:-1].transpose(-1, -2) @ rot[1:]).flatten(1)  # (T-1, 18)
     position = pos[1:].flatten(1)  # (T-1, 9)

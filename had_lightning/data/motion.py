@@ -45,6 +45,11 @@ class SourceMotion:
     ``local_rotations[t, j]`` rotates joint j's children (BVH semantics; an ASF bone's
     rotation is moved to the joint at the bone's start); the root's entry is its global
     orientation. ``up_axis`` says which source axis points up ("y" for all CMU files).
+
+    ``joint_offsets`` (T, J, 3) metres: each joint's offset from its parent in every frame,
+    for a take that translates a joint below the root (BVH position channels may sit on
+    any joint); None when every frame uses ``skeleton.offsets``, the rest offsets. Its
+    root entry is the root's rest position, as in ``skeleton.offsets``.
     """
 
     skeleton: SourceSkeleton
@@ -54,10 +59,15 @@ class SourceMotion:
     up_axis: str = "y"
     source_path: str = ""
     skeleton_kind: str = ""  # which retarget mapping applies: daz, mb, max, asf, amass, or a user name
+    joint_offsets: np.ndarray | None = None  # (T, J, 3) metres, or None: the rest offsets every frame
 
     @property
     def num_frames(self) -> int:
         return int(self.local_rotations.shape[0])
+
+    def frame_offsets(self) -> np.ndarray:
+        """(T, J, 3) or (J, 3): the offsets forward kinematics uses (``joint_offsets`` if any)."""
+        return self.skeleton.offsets if self.joint_offsets is None else self.joint_offsets
 
 
 @dataclass

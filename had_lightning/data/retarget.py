@@ -177,9 +177,12 @@ def retarget(motion: SourceMotion, mapping: SkeletonMapping | None = None) -> Mo
 
     local = torch.from_numpy(np.ascontiguousarray(motion.local_rotations, dtype=np.float64))
     offsets = torch.from_numpy(np.asarray(skel.offsets, dtype=np.float64))
+    frame_offsets = torch.from_numpy(np.asarray(motion.frame_offsets(), dtype=np.float64))  # (J, 3) or (T, J, 3)
     trans = torch.from_numpy(np.asarray(motion.root_translation, dtype=np.float64))
-    # Source FK with the root at its rest position, then the root translation added.
-    posed = forward_kinematics(local, offsets, None, skel.parents)
+    # Source FK with the root at its rest position, then the root translation added. A joint
+    # translated by its own channels moves with them (and carries its children along), so
+    # the pelvis's world position (the root translation written out) is where it really is.
+    posed = forward_kinematics(local, frame_offsets, None, skel.parents)
     rest = forward_kinematics(torch.eye(3, dtype=torch.float64).expand(1, len(skel.names), 3, 3), offsets, None, skel.parents)
     root_shift = trans - offsets[0]  # root_translation is the root's world position
     src_rot, src_pos = posed.rotations, posed.positions + root_shift[:, None, :]
@@ -256,7 +259,11 @@ def apply_rest_frames(motion: SourceMotion, mapping: SkeletonMapping) -> SourceM
     offsets = np.einsum("jab,jb->ja", parent_frames, skel.offsets)
     root = skel.parents.index(-1)
     offsets[root] = skel.offsets[root]  # the root's rest position is in world axes already
-    return replace(motion, skeleton=replace(skel, offsets=offsets), local_rotations=local)
+    moving = None
+    if motion.joint_offsets is not None:  # per-frame offsets turn as the rest ones do
+        moving = np.einsum("jab,tjb->tja", parent_frames, motion.joint_offsets)
+        moving[:, root] = motion.joint_offsets[:, root]
+    return replace(motion, skeleton=replace(skel, offsets=offsets), local_rotations=local, joint_offsets=moving)
 
 
 #: The standard T-pose every source's rest is turned into, as the direction of each bone

@@ -19,9 +19,9 @@ def source_forward_kinematics(motion: SourceMotion) -> tuple[np.ndarray, np.ndar
         Global rotations (T, J, 3, 3) and world positions (T, J, 3) in metres, float64,
         in the source's own axes (``motion.up_axis`` up).
     """
-    offsets = torch.from_numpy(motion.skeleton.offsets.astype(np.float64, copy=True))  # (J, 3)
+    offsets = torch.from_numpy(motion.frame_offsets().astype(np.float64, copy=True))  # (J, 3) or (T, J, 3)
     root = motion.skeleton.parents.index(-1)
-    offsets[root] = 0.0
+    offsets[..., root, :] = 0.0
     result = forward_kinematics(
         torch.from_numpy(np.asarray(motion.local_rotations, dtype=np.float64)),  # (T, J, 3, 3)
         offsets,

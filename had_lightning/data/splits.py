@@ -33,6 +33,7 @@ class SplitSpec:
     exclude: dict[str, str] = field(default_factory=dict)  # take id -> reason
     val_every: int = 0
     name: str = ""
+    path: str = ""  # the split file ("" for one made in code, e.g. ``--all-split``)
 
     def side(self, take_id: str) -> str:
         """'train', 'val', 'test' or 'excluded' for one take id."""
@@ -78,9 +79,11 @@ def load_split(path: str | Path) -> SplitSpec:
     """Read a split file (see the module doc); ``SplitError`` for a missing or malformed one."""
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
     except OSError as error:
         raise SplitError(f"{path}: cannot read the split file ({error.strerror or error})") from error
+    except UnicodeDecodeError as error:
+        raise SplitError(f"{path}: not a text (YAML) split file: byte {error.start} is not UTF-8") from error
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
@@ -103,7 +106,7 @@ def _parse(data: dict, path: Path) -> SplitSpec:
     unknown = sorted(set(data) - _KEYS)
     if unknown:
         raise SplitError(f"{path}: unknown key(s) {unknown}; a split file has {sorted(_KEYS)}")
-    spec = SplitSpec(default=str(data.get("default", "train")), name=path.stem)
+    spec = SplitSpec(default=str(data.get("default", "train")), name=path.stem, path=str(path))
     if spec.default not in SIDES + ("none",):
         raise SplitError(f"{path}: default must be one of {SIDES + ('none',)}, not {spec.default!r}")
     for side in SIDES:
@@ -132,3 +135,63 @@ def _parse(data: dict, path: Path) -> SplitSpec:
             spec.folders[str(name)] = side
     spec.exclude = {_strip(str(k)): str(v) for k, v in (data.get("exclude") or {}).items()}
     return spec
+
+
+#: How many unmatched ids an error or warning line shows.
+SHOWN_IDS = 3
+
+
+def check_split_matches(spec: SplitSpec, take_ids: list[str], sides: dict[str, str]) -> list[str]:
+    """Refuse a split that does not fit the sources' takes; the warnings for one that partly does.
+
+    ``SplitError`` (one line naming the file and a few ids) when the split lists take ids
+    (or folders) and none is among ``take_ids``, or when a side it asks for (``val``,
+    ``test``: by ids, folders, ``default`` or ``val_every``) gets no take in ``sides``.
+    Returns one warning line when only some of the listed ids match.
+    """
+    where = spec.path or spec.name or "the split"
+    present = set(take_ids)
+    listed = sorted(set(spec.sides) | set(spec.exclude))
+    unmatched = [t for t in listed if t not in present]
+    folders = {f for f, side in spec.folders.items() if side != "none"}
+    first_folders = {t.split("/", 1)[0] for t in take_ids}
+    names_something = bool(listed or folders)
+    matches_something = len(unmatched) < len(listed) or bool(folders & first_folders)
+    if take_ids and names_something and not matches_something:
+        if unmatched:
+            what = f"none of its {len(listed)} take ids (e.g. {', '.join(unmatched[:SHOWN_IDS])})"
+        else:
+            what = f"none of its folders ({', '.join(sorted(folders)[:SHOWN_IDS])})"
+        raise SplitError(f"{where}: {what} matches a take of the sources (their ids look like "
+                         f"{', '.join(sorted(take_ids)[:2])}){_prefix_hint(unmatched, take_ids)}")
+    counts = {side: sum(1 for s in sides.values() if s == side) for side in SIDES}
+    for side in ("val", "test"):
+        if _asks_for(spec, side) and counts[side] == 0 and take_ids:
+            wanted = [t for t, s in spec.sides.items() if s == side]
+            missing = [t for t in wanted if t not in present][:SHOWN_IDS]
+            why = f"; its {side} ids are not among the sources (e.g. {', '.join(missing)})" if missing else ""
+            raise SplitError(f"{where}: leaves {side} empty (train {counts['train']}, val {counts['val']}, "
+                             f"test {counts['test']} takes){why}")
+    if unmatched:
+        return [f"{where}: {len(unmatched)} of its {len(listed)} listed take ids match no take of the sources "
+                f"(e.g. {', '.join(unmatched[:SHOWN_IDS])}); those sides are smaller than the split intends"]
+    return []
+
+
+def _asks_for(spec: SplitSpec, side: str) -> bool:
+    """Whether the split puts any take on ``side`` by its own words."""
+    return (side in spec.sides.values() or side in spec.folders.values() or spec.default == side
+            or (side == "val" and spec.val_every > 0))
+
+
+def _prefix_hint(unmatched: list[str], take_ids: list[str]) -> str:
+    """``; its ids start with 'cmu/': ...`` when the ids are the takes' under one more folder."""
+    ids = set(take_ids)
+    for listed in unmatched:
+        parts = listed.split("/")
+        for cut in range(1, len(parts)):
+            if "/".join(parts[cut:]) in ids:
+                prefix = "/".join(parts[:cut])
+                return (f"; its ids start with '{prefix}/': give --source the folder that holds {prefix}/, "
+                        "not the folder itself")
+    return ""

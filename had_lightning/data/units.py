@@ -49,6 +49,7 @@ def body_height(motion: SourceMotion) -> float:
         root_translation=motion.root_translation[::step],
         fps=motion.fps,
         up_axis=motion.up_axis,
+        joint_offsets=None if motion.joint_offsets is None else motion.joint_offsets[::step],
     )
     _, positions = source_forward_kinematics(sampled)  # (T', J, 3)
     up = "xyz".index(motion.up_axis.lower())
@@ -90,7 +91,8 @@ def scaled(motion: SourceMotion, scale: float) -> SourceMotion:
     from dataclasses import replace
 
     skeleton = replace(motion.skeleton, offsets=motion.skeleton.offsets * scale)
-    return replace(motion, skeleton=skeleton, root_translation=motion.root_translation * scale)
+    moving = None if motion.joint_offsets is None else motion.joint_offsets * scale
+    return replace(motion, skeleton=skeleton, root_translation=motion.root_translation * scale, joint_offsets=moving)
 
 
 def _metres(value: float) -> str:

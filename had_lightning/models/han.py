@@ -75,6 +75,32 @@ def _select_joints(x: Tensor, joints: Tensor) -> Tensor:
     return torch.index_select(x.unflatten(-1, (-1, ROT6D_DIM)), -2, joints).flatten(-2)
 
 
+class _JointPermutation(torch.autograd.Function):
+    """x (..., J*6) -> the same features with whole joints in ``order`` (a permutation of all
+    J); its backward is the inverse permutation, again one index_select. (index_select's own
+    backward is an index_add into zeros: ~6 % of a CPU training step, for a map that moves
+    values and adds nothing.) Values and gradients equal ``_select_joints``' exactly."""
+
+    @staticmethod
+    def forward(ctx, x: Tensor, order: Tensor, inverse: Tensor) -> Tensor:
+        ctx.save_for_backward(inverse)
+        return _select_joints(x, order)
+
+    @staticmethod
+    def backward(ctx, grad: Tensor):
+        (inverse,) = ctx.saved_tensors
+        return _select_joints(grad, inverse), None, None
+
+
+def permute_joints(x: Tensor, order: Tensor, inverse: Tensor) -> Tensor:
+    """(..., J*6) -> (..., J*6) with joints in ``order``; ``inverse`` = argsort(order)."""
+    if torch.compiler.is_compiling() or not (torch.is_grad_enabled() and x.requires_grad):
+        # Under torch.compile the custom backward would split the graph (measured: 8 % slower
+        # than inductor's own index_select backward); without autograd there is no backward.
+        return _select_joints(x, order)
+    return _JointPermutation.apply(x, order, inverse)
+
+
 @dataclass
 class HANConfig:
     motion_dim: int = MOTION_DIM  # K = 22 joints x 6D (protocol output)
@@ -271,13 +297,14 @@ class PredictionHead(nn.Module):
             upper, lower = joint_feature_index(UPPER_BODY), joint_feature_index(LOWER_BODY)
             self.upper = nn.Linear(d, len(upper))
             self.lower = nn.Linear(d, len(lower))
+            self.register_buffer("order", torch.tensor(UPPER_BODY + LOWER_BODY), persistent=False)
             self.register_buffer("inverse", _inverse_joint_order([UPPER_BODY, LOWER_BODY]), persistent=False)
 
     def forward(self, f_i: Tensor, f_t: Tensor) -> Tensor:
         if self.kind is HeadKind.sp:
             return self.smooth(f_t)  # (B, N, K)
         parts = torch.cat([self.upper(f_i), self.lower(f_t)], dim=-1)  # (B, N, 78 + 54)
-        return _select_joints(parts, self.inverse)  # (B, N, K) in joint order
+        return permute_joints(parts, self.inverse, self.order)  # (B, N, K) in joint order
 
 
 class PartEncoder(nn.Module):
@@ -312,10 +339,11 @@ class HierarchicalMotionRefinement(nn.Module):
         else:
             named = {"body": tuple(range(len(TORSO) + len(ARMS) + len(LEGS)))}
         self.parts = tuple(named)
-        for name, joints in named.items():
-            self.register_buffer(f"{name}_joints", torch.tensor(joints), persistent=False)
+        # The parts' joints back to back (torso, arms, legs): one permutation, then slices.
+        self.register_buffer("order", torch.tensor([j for joints in named.values() for j in joints]), persistent=False)
         self.register_buffer("inverse", _inverse_joint_order(list(named.values())), persistent=False)
         sizes = {name: len(joint_feature_index(joints)) for name, joints in named.items()}
+        self.sizes = tuple(sizes.values())
         for name, k in sizes.items():  # encoders first, then decoders: the init order of the seed
             setattr(self, f"{name}_encoder", PartEncoder(k, cfg))  # Eqs. (6)-(8)
         for i, (name, k) in enumerate(sizes.items()):
@@ -323,12 +351,12 @@ class HierarchicalMotionRefinement(nn.Module):
 
     def forward(self, coarse: Tensor, emb: Tensor) -> Tensor:
         features, outputs = [], []
-        for name in self.parts:
-            part = _select_joints(coarse, getattr(self, f"{name}_joints"))  # (B, N, K_part)
+        by_part = permute_joints(coarse, self.order, self.inverse).split(self.sizes, dim=-1)  # (B, N, K_part) each
+        for name, part in zip(self.parts, by_part):
             features.append(getattr(self, f"{name}_encoder")(part, emb))  # Eqs. (6)-(8): (B, N, h)
             # Eqs. (9)-(11): a part is decoded from its features and those of the parts nearer the root.
             outputs.append(getattr(self, f"{name}_fc")(torch.cat(features, dim=-1)))  # (B, N, K_part)
-        refined = _select_joints(torch.cat(outputs, dim=-1), self.inverse)  # (B, N, K) in joint order
+        refined = permute_joints(torch.cat(outputs, dim=-1), self.inverse, self.order)  # (B, N, K) in joint order
         return coarse + refined if self.residual else refined
 
 

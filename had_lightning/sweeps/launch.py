@@ -23,12 +23,18 @@ same params), then run one trial, until every trial the study needs has finished
 worker with nothing left to start but trials still running elsewhere waits, so that if
 one of those workers dies, someone is there to retry its trial. Only Optuna's public API
 is used (``fail_stale_trials``, ``study.tell``, the retry callback).
+
+Workers started together (several ``sweep`` commands at once, on one machine or many) on a
+fresh storage: one creates the schema and the study, the others retry until they find them
+(:func:`retry_race`), and a grid point two of them picked at the same moment is run by the
+first trial only (``objective.grid_twin``: the later one is pruned as its duplicate).
 """
 
 from __future__ import annotations
 
 import logging
 import os
+import random
 import subprocess
 import sys
 import time
@@ -86,10 +92,40 @@ def open_storage(url: str, heartbeat: int = DEFAULT_HEARTBEAT) -> optuna.storage
             raise StorageError(f"storage {url}: {path if path.exists() else path.parent} is not writable")
         engine_kwargs = {"connect_args": {"timeout": 60}}  # several workers write one file
     try:
-        return RDBStorage(url, engine_kwargs=engine_kwargs, heartbeat_interval=heartbeat, grace_period=2 * heartbeat,
-                          heartbeat_stale_trial_callback=RetryHeartbeatStaleTrialCallback(max_retry=MAX_RETRY))
+        return retry_race(lambda: RDBStorage(
+            url, engine_kwargs=engine_kwargs, heartbeat_interval=heartbeat, grace_period=2 * heartbeat,
+            heartbeat_stale_trial_callback=RetryHeartbeatStaleTrialCallback(max_retry=MAX_RETRY)))
     except Exception as err:  # SQLAlchemy's and the drivers' errors: many kinds, all multi-line
         raise StorageError(_storage_fault(url, err)) from None
+
+
+#: What a database says when another worker creates the same schema, table row or study at
+#: the same moment (SQLite: "UNIQUE constraint failed: alembic_version.version_num", "table
+#: studies already exists"; PostgreSQL: "duplicate key value violates unique constraint
+#: pg_type_typname_nsp_index"): the work is done, by the other worker; doing it again finds it.
+RACE_SIGNS = ("already exists", "unique constraint", "duplicate key", "database is locked", "deadlock detected")
+
+
+def _racing(err: BaseException) -> bool:
+    seen, texts = set(), []
+    while err is not None and id(err) not in seen:  # Optuna wraps the driver's error (StorageInternalError)
+        seen.add(id(err))
+        texts.append(f"{type(err).__name__}: {err}")
+        err = err.__cause__ or err.__context__
+    return any(sign in " ".join(texts).lower() for sign in RACE_SIGNS)
+
+
+def retry_race(make, tries: int = 10):
+    """``make()``, tried again (after a short random pause) while it fails because another
+    worker is creating the same storage schema or study at that moment; any other error, or
+    the last try's, is raised."""
+    for attempt in range(tries):
+        try:
+            return make()
+        except Exception as err:  # noqa: BLE001 - _racing tells which ones are the race
+            if attempt == tries - 1 or not _racing(err):
+                raise
+            time.sleep(random.uniform(0.05, 0.25) * (attempt + 1))
 
 
 def _storage_fault(url: str, err: Exception) -> str:
@@ -136,23 +172,27 @@ def make_pruner(spec: SweepSpec) -> optuna.pruners.BasePruner:
 def open_study(spec: SweepSpec, storage, study_name: str | None = None, extra: list[str] = (),
                create: bool = True) -> optuna.Study:
     name = study_name or spec.name
-    if create:
-        study = optuna.create_study(storage=storage, study_name=name, direction=spec.direction.value,
-                                    sampler=make_sampler(spec), pruner=make_pruner(spec), load_if_exists=True)
-        if "sweep" not in study.user_attrs:
-            study.set_user_attr("sweep", spec.to_dict())
-            study.set_user_attr("extra_overrides", list(extra))
-        if spec.kind is SweepKind.evaluate:  # a study scores one trained checkpoint
-            stamp, previous = checkpoint_stamp(resolve(spec.checkpoint)), study.user_attrs.get("checkpoint")
-            if previous is None:
-                study.set_user_attr("checkpoint", stamp)
-            elif previous != stamp:
-                raise ValueError(f"{spec.checkpoint} changed since study {name} scored it: start a new study "
-                                 "(--study-name) or delete the old one")
-        if study.direction.name.lower() != Direction(spec.direction).value:
-            raise ValueError(f"study {name} exists with direction {study.direction.name.lower()}")
-        return study
+    if create:  # workers started together on a fresh storage: one creates it, the others find it
+        return retry_race(lambda: _create_study(spec, storage, name, extra))
     return optuna.load_study(study_name=name, storage=storage, sampler=make_sampler(spec), pruner=make_pruner(spec))
+
+
+def _create_study(spec: SweepSpec, storage, name: str, extra: list[str]) -> optuna.Study:
+    study = optuna.create_study(storage=storage, study_name=name, direction=spec.direction.value,
+                                sampler=make_sampler(spec), pruner=make_pruner(spec), load_if_exists=True)
+    if "sweep" not in study.user_attrs:
+        study.set_user_attr("sweep", spec.to_dict())
+        study.set_user_attr("extra_overrides", list(extra))
+    if spec.kind is SweepKind.evaluate:  # a study scores one trained checkpoint
+        stamp, previous = checkpoint_stamp(resolve(spec.checkpoint)), study.user_attrs.get("checkpoint")
+        if previous is None:
+            study.set_user_attr("checkpoint", stamp)
+        elif previous != stamp:
+            raise ValueError(f"{spec.checkpoint} changed since study {name} scored it: start a new study "
+                             "(--study-name) or delete the old one")
+    if study.direction.name.lower() != Direction(spec.direction).value:
+        raise ValueError(f"study {name} exists with direction {study.direction.name.lower()}")
+    return study
 
 
 @dataclass

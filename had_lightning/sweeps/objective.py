@@ -87,6 +87,24 @@ class RunRecord:
         return dict(self.__dict__)
 
 
+def grid_twin(trial: optuna.Trial) -> int | None:
+    """The number of an earlier trial running or done on ``trial``'s grid point, if any.
+
+    Workers decide to start a trial from the study's progress and GridSampler then picks a
+    point no trial holds; two workers doing so at the same moment can get the same point.
+    The later one (higher number) gives way; a retry (whose original failed) does not.
+    """
+    trials = trial.study.get_trials(deepcopy=False)
+    mine = next(t for t in trials if t.number == trial.number)
+    grid_id = mine.system_attrs.get("grid_id")
+    if grid_id is None:
+        return None
+    live = (optuna.trial.TrialState.RUNNING, optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
+    twins = [t.number for t in trials if t.number < trial.number and t.system_attrs.get("grid_id") == grid_id
+             and t.state in live and "duplicate_of" not in t.user_attrs]
+    return twins[0] if twins else None
+
+
 class Objective:
     """``objective(trial) -> float`` for ``study.optimize``."""
 
@@ -98,11 +116,15 @@ class Objective:
     def __call__(self, trial: optuna.Trial) -> float:
         spec = self.spec
         params = suggest(trial, spec)
+        trial.set_user_attr("worker", {"host": socket.gethostname(), "pid": os.getpid()})
+        twin = grid_twin(trial) if spec.sampler is SamplerKind.grid else None
+        if twin is not None:  # two workers started the same grid point at once: it is run once
+            trial.set_user_attr("duplicate_of", twin)
+            raise optuna.TrialPruned(f"trial #{twin} runs this grid point")
         seeds = [params.pop(SEED_PARAM)] if spec.sampler is SamplerKind.grid else list(spec.seeds)
         row = spec.row_label(params)
         overrides = spec.overrides_for(params, self.extra)
         trial.set_user_attr("row", row)
-        trial.set_user_attr("worker", {"host": socket.gethostname(), "pid": os.getpid()})
         records = []
         for i, seed in enumerate(seeds):
             run_overrides = overrides + [f"{spec.seed_key}={seed}"]
@@ -138,7 +160,7 @@ class Objective:
                            overrides=overrides, folder=str(folder), commands=commands, method=method, value=value,
                            metrics=metrics, sampler=sampler, seconds=round(time.time() - start, 2),
                            takes=list(self.spec.takes) if kind is SweepKind.evaluate else [])
-        (folder / RECORD_FILE).write_text(json.dumps(record.to_dict(), indent=1))
+        (folder / RECORD_FILE).write_text(json.dumps(record.to_dict(), indent=1, allow_nan=False))
         return record
 
     # ---- train: fit, then test the best checkpoint -----------------------------------
@@ -243,18 +265,13 @@ def resolve(path: str | Path) -> Path:
 def checkpoint_stamp(ckpt: Path) -> str:
     """A short hash of a checkpoint's weights: which trained network a study scored (the
     same weights saved with or without optimiser state give the same stamp)."""
-    import hashlib
-
     import torch
+
+    from ..training.scored import weights_stamp
 
     if not ckpt.exists():
         raise FileNotFoundError(f"no checkpoint at {ckpt}")
-    state = torch.load(ckpt, map_location="cpu", weights_only=True)["state_dict"]
-    digest = hashlib.sha1()
-    for key in sorted(state):
-        digest.update(key.encode())
-        digest.update(state[key].detach().contiguous().view(-1).view(torch.uint8).numpy().tobytes())
-    return digest.hexdigest()[:12]
+    return weights_stamp(torch.load(ckpt, map_location="cpu", weights_only=True)["state_dict"])
 
 
 def checkpoint_config(ckpt: Path):

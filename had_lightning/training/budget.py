@@ -3,7 +3,9 @@
 With a constant learning rate (every method's recipe here until its first decay step, far
 beyond the CPU budgets) the weights after k steps of a long fit are those of a fit of k steps,
 so one fit gives every budget of the budget curve (RESULTS.md, issue 13 §3):
-``train.keep_every_n_steps=512`` keeps ``checkpoints/step_000512.ckpt`` (weights only),
+``train.keep_every_n_steps=512`` keeps ``checkpoints/step_000512.ckpt`` (a full checkpoint:
+weights, optimiser state and place in the data, so a cooldown can branch from it:
+``train.branch_from``, schedule.py),
 ``step_001024.ckpt``, ... and appends ``{"step", "train_s"}`` to ``budgets.jsonl``.
 
 ``train_s`` is training time only: the time from each epoch's start to its last batch's end
@@ -29,13 +31,14 @@ def budget_checkpoint_name(step: int) -> str:
 
 
 class BudgetCheckpoints(L.Callback):
-    """Keep a weights-only checkpoint every ``every_n_steps`` optimiser steps (0: none)."""
+    """Keep a full checkpoint every ``every_n_steps`` optimiser steps (0: none)."""
 
     def __init__(self, run_dir: str | Path, every_n_steps: int) -> None:
         self.run_dir = Path(run_dir)
         self.every_n_steps = every_n_steps
         self.train_s = 0.0  # training seconds so far (kept in the checkpoint: resumes go on counting)
         self._mark: float | None = None
+        self._pending = False  # a budget reached at an epoch's last batch, kept at the epoch's end
 
     def on_train_epoch_start(self, trainer: L.Trainer, pl_module) -> None:
         self._mark = time.perf_counter()
@@ -44,13 +47,24 @@ class BudgetCheckpoints(L.Callback):
         now = time.perf_counter()
         if self._mark is not None:
             self.train_s += now - self._mark
-        step = trainer.global_step
-        if self.every_n_steps and step % self.every_n_steps == 0:
-            trainer.save_checkpoint(str(self.run_dir / "checkpoints" / budget_checkpoint_name(step)), weights_only=True)
-            if trainer.is_global_zero:
-                with open(self.run_dir / BUDGET_LOG, "a") as f:
-                    f.write(json.dumps({"step": step, "train_s": round(self.train_s, 2)}) + "\n")
+        self._pending = self.every_n_steps and trainer.global_step % self.every_n_steps == 0
+        if self._pending and batch_idx + 1 < trainer.num_training_batches:
+            self._keep(trainer)
         self._mark = time.perf_counter()  # the checkpoint write above is not training time
+
+    def on_train_epoch_end(self, trainer: L.Trainer, pl_module) -> None:
+        # A budget at an epoch's last batch is kept once the epoch has ended (as last.ckpt is):
+        # a checkpoint from inside the last batch's end would restart that epoch when resumed.
+        if self._pending:
+            self._keep(trainer)
+
+    def _keep(self, trainer: L.Trainer) -> None:
+        self._pending = False
+        step = trainer.global_step
+        trainer.save_checkpoint(str(self.run_dir / "checkpoints" / budget_checkpoint_name(step)))
+        if trainer.is_global_zero:
+            with open(self.run_dir / BUDGET_LOG, "a") as f:
+                f.write(json.dumps({"step": step, "train_s": round(self.train_s, 2)}, allow_nan=False) + "\n")
 
     def state_dict(self) -> dict[str, Any]:
         return {"train_s": self.train_s}

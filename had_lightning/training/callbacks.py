@@ -20,6 +20,7 @@ import torch
 from ..evaluation import evaluate
 from ..evaluation.loop import make_windows
 from ..metrics import METRIC_KEYS
+from .finite import check_finite_metrics
 
 
 class TakeProgress:
@@ -110,7 +111,8 @@ class ProtocolValidation(L.Callback):
 
     def _due(self, trainer: L.Trainer) -> bool:
         epoch = trainer.current_epoch + 1
-        last = trainer.max_epochs is not None and epoch >= trainer.max_epochs
+        last = (trainer.max_epochs is not None and 0 < trainer.max_epochs <= epoch) or \
+            (trainer.max_steps > 0 and trainer.global_step >= trainer.max_steps)  # the fit ends after this epoch
         return epoch % self.every_n_epochs == 0 or last
 
     def on_train_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
@@ -124,12 +126,13 @@ class ProtocolValidation(L.Callback):
                 means = evaluate_sharded(pl_module, name, self.sequences, self.offsets, self.window,
                                          self.batch_windows, trainer, progress=self.progress)
                 record[name] = means
+                check_finite_metrics({name: means}, f"validation at step {trainer.global_step}")
                 for key, value in means.items():
                     pl_module.log(f"val/{name}/{key}", value, prog_bar=(key == "mpjpe" and name == self.primary(pl_module)))
         self.history.append(record)
         if self.history_file is not None and trainer.is_global_zero:
             with open(self.history_file, "a") as f:
-                f.write(json.dumps(record) + "\n")
+                f.write(json.dumps(record, allow_nan=False) + "\n")
         pl_module.train(was_training)
 
     @staticmethod

@@ -81,11 +81,37 @@ class ResumeCheckpoint(Checkpoint):
             state["cuda_rng"] = torch.cuda.get_rng_state_all()
         return state
 
+    def on_load_checkpoint(self, trainer: L.Trainer, pl_module, checkpoint: dict[str, Any]) -> None:
+        close_ended_epoch(checkpoint)
+
     def load_state_dict(self, state_dict: dict[str, Any]) -> None:
         if "torch_rng" in state_dict:
             torch.set_rng_state(state_dict["torch_rng"])
         if "cuda_rng" in state_dict and torch.cuda.is_available():
             torch.cuda.set_rng_state_all(state_dict["cuda_rng"])
+
+
+def close_ended_epoch(checkpoint: dict[str, Any]) -> None:
+    """Mark the epoch of a checkpoint saved at an epoch's end as completed (in place).
+
+    Lightning saves at ``on_train_epoch_end`` before it counts the epoch completed. A fit
+    bounded by epochs completes it on restore; one bounded by ``max_steps`` (a cooldown
+    branch) restarts that epoch instead and trains one more batch of it: not the steps of
+    an uninterrupted fit. Completing it here makes both start the next epoch.
+    """
+    loop = checkpoint.get("loops", {}).get("fit_loop", {})
+    progress = loop.get("epoch_progress")
+    if not progress:
+        return
+    ended = [progress[part] for part in ("total", "current")
+             if progress[part]["ready"] == progress[part]["started"] == progress[part]["processed"]
+             == progress[part]["completed"] + 1]
+    for p in ended:
+        p["completed"] = p["processed"]
+    batches = loop.get("epoch_loop.batch_progress")
+    if ended and batches:  # the next epoch starts with none of its batches done
+        batches["current"] = {key: 0 for key in batches["current"]}
+        batches["is_last_batch"] = False
 
 
 class _SkipBatches(Sampler):
@@ -161,8 +187,13 @@ def trim_history(path: Path, until: ResumePoint | None) -> None:
 
 
 class _HistoryWriter(ExperimentWriter):
-    """Lightning's CSV writer, which on a resume keeps the earlier rows (to the checkpoint's
-    step) instead of deleting the file."""
+    """Lightning's CSV writer, which on a resume keeps the earlier rows instead of deleting the file.
+
+    Lightning logs batch k's rows at step k - 1 (the optimiser steps done before it), and an
+    epoch's own rows at its last batch's step: the checkpoint of global step g has every row
+    of a step < g behind it, and the rows at g and after are of batches the resumed fit trains
+    (and logs) again. So the rows kept are those of steps < g.
+    """
 
     def __init__(self, log_dir: str, keep_until_step: int | None) -> None:
         self._keep_until_step = keep_until_step
@@ -174,7 +205,7 @@ class _HistoryWriter(ExperimentWriter):
         with open(self.metrics_file_path, newline="") as f:
             reader = csv.DictReader(f)
             fields = sorted(reader.fieldnames or [])  # Lightning's own column order
-            rows = [r for r in reader if r.get("step", "").isdigit() and int(r["step"]) <= self._keep_until_step]
+            rows = [r for r in reader if r.get("step", "").isdigit() and int(r["step"]) < self._keep_until_step]
         with open(self.metrics_file_path, "w", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=fields)
             writer.writeheader()

@@ -7,7 +7,9 @@ at every epoch's end and every ``train.checkpoint_every_n_steps`` steps), the lo
 and ``training_curve.png`` (end of ``fit``). Re-running ``fit`` on a run folder that has
 ``last.ckpt`` resumes from it (``resume.py``): the same steps as an uninterrupted run, one
 log history. ``test`` prints its table and writes ``metrics.json`` / ``metrics.md`` only
-into an ``out_dir`` it is given.
+into an ``out_dir`` it is given, and replaces a table of something else there only with
+``force`` (``scored.py``). A fit that diverges stops with one line (``finite.py``); no
+checkpoint, table or history line is ever written with NaN or inf.
 
 Everything a user can get wrong (config values, the machine, the data, the output folder,
 the checkpoint file) is checked before any work starts and is one ``ConfigError`` line.
@@ -20,6 +22,7 @@ import os
 import sys
 import zipfile
 from pathlib import Path
+from typing import Any
 
 import lightning as L
 import torch
@@ -33,8 +36,12 @@ from ..data.dataset import MotionCache, Normalizer
 from ..data.splits import load_split
 from ..evaluation import EvalResult, MeanPosePredictor, evaluate, evaluate_ground_truth, render_table
 from .callbacks import ProtocolValidation, TakeProgress, TrainingCurve
+from .finite import FiniteGuard, NonFiniteError, check_finite_metrics, nonfinite_count
+from .scored import ScoredOn, weights_stamp
 from .module import MotionModule
 from .budget import BudgetCheckpoints
+from .branch import check_branch
+from .schedule import WarmupStableDecay
 from .resume import LAST, HistoryCSVLogger, ResumableDataModule, ResumeCheckpoint, ResumePoint, trim_history
 
 #: What a finished ``fit`` leaves beside its checkpoints (cleared when a run starts afresh).
@@ -134,16 +141,56 @@ def _clear_fresh_run(run_dir: Path) -> None:
 
 # ---- fit -----------------------------------------------------------------------------
 
-def fit(cfg: ExperimentConfig, callbacks: list[L.Callback] = ()) -> Path:
-    """Train ``cfg`` in ``cfg.run_dir`` (resuming from its last.ckpt); returns the run folder.
+def training_processes(cfg: ExperimentConfig, launch: bool) -> tuple[Any, str]:
+    """Lightning's (devices, strategy) for ``cfg.trainer`` (see TrainerConfig.devices): with
+    ``devices=auto`` a caller that may re-launch itself (``launch``: the ``fit`` command) trains
+    in 2 DDP processes on a CPU with >= 2 cores; everyone else gets one process (or Lightning's
+    own choice on an accelerator)."""
+    t = cfg.trainer
+    if t.devices != "auto":
+        return t.devices, t.strategy
+    if t.accelerator != "cpu":
+        return "auto", t.strategy
+    if launch and (os.cpu_count() or 1) >= 2:
+        return 2, "ddp" if t.strategy == "auto" else t.strategy
+    return 1, t.strategy
+
+
+def _world_size(devices: Any, cfg: ExperimentConfig) -> int:
+    """How many training processes ``devices`` makes (before Lightning is asked)."""
+    if isinstance(devices, (list, tuple)):
+        count = len(devices)
+    elif str(devices) in ("auto", "-1"):
+        count = torch.cuda.device_count() if cfg.trainer.accelerator in ("gpu", "cuda", "auto") else 1
+    else:
+        count = int(devices)
+    return max(count, 1) * cfg.trainer.num_nodes
+
+
+def check_batch(cfg: ExperimentConfig, world: int) -> None:
+    """data.batch_size is the optimiser's batch over all ``world`` processes: it must split evenly."""
+    if cfg.data.batch_size % world:
+        raise ConfigError(f"config error at 'data.batch_size': {cfg.data.batch_size} does not split over {world} "
+                          f"training processes (pick a multiple of {world}, or trainer.devices=1)")
+
+
+def fit(cfg: ExperimentConfig, callbacks: list[L.Callback] = (), launch: bool = False) -> Path:
+    """Train ``cfg`` in ``cfg.run_dir`` (resuming from its last.ckpt, or branching from
+    ``train.branch_from``); returns the run folder.
 
     ``callbacks`` run after the HAD validation callback at each epoch's end, so they see
     its ``val/<method>/<metric>`` values (the sweeps' pruning callback reads them).
+    ``launch``: this process may start copies of its own command line, so
+    ``trainer.devices=auto`` trains in several processes (``training_processes``).
     """
     validate(cfg)
     check_machine(cfg)
+    devices, strategy = training_processes(cfg, launch)
+    check_batch(cfg, _world_size(devices, cfg))
     run_dir = check_output_dir(cfg.run_dir, "run_dir")
     resume = _resume_point(cfg, run_dir)
+    branch = check_branch(cfg, read_checkpoint(cfg.train.branch_from)) if resume is None and cfg.train.branch_from \
+        else None
     if not (Path(cfg.data.cache_dir) / "manifest.json").exists():
         check_data_sources(cfg)
 
@@ -172,6 +219,8 @@ def fit(cfg: ExperimentConfig, callbacks: list[L.Callback] = ()) -> Path:
     else:
         trim_history(run_dir / "val_history.jsonl", resume)
         print(f"resuming {run_dir} from {LAST} (epoch {resume.epoch}, step {resume.global_step})", file=sys.stderr)
+    if branch is not None:
+        print(f"branching {run_dir} from {cfg.train.branch_from} (step {branch.global_step})", file=sys.stderr)
     (run_dir / "config.yaml").write_text(to_yaml(cfg))
 
     module = MotionModule(to_container(cfg), cache.normalizer.mean, cache.normalizer.std, cache.offsets)
@@ -183,18 +232,23 @@ def fit(cfg: ExperimentConfig, callbacks: list[L.Callback] = ()) -> Path:
     curve = TrainingCurve(run_dir / "training_curve.png", history, primary, t.log_every_n_steps)
     best = ModelCheckpoint(dirpath=ckpt_dir, filename="best", monitor=f"val/{primary}/mpjpe", mode="min",
                            save_top_k=1, save_on_train_epoch_end=True, auto_insert_metric_name=False)
+    o = cfg.train.optim
+    if o.warmup_steps or o.cooldown_steps:
+        callbacks = [*callbacks, WarmupStableDecay(o.lr, o.warmup_steps, o.cooldown_steps)]
     trainer = L.Trainer(
         default_root_dir=str(run_dir), max_epochs=cfg.train.max_epochs, max_steps=cfg.train.max_steps,
-        precision=cfg.train.precision, accelerator=t.accelerator, devices=t.devices, strategy=t.strategy,
+        precision=cfg.train.precision, accelerator=t.accelerator, devices=devices, strategy=strategy,
         num_nodes=t.num_nodes, log_every_n_steps=t.log_every_n_steps, enable_progress_bar=t.enable_progress_bar,
         deterministic=t.deterministic, gradient_clip_val=cfg.train.optim.grad_clip or None,
-        callbacks=[validation, *callbacks, curve, BudgetCheckpoints(run_dir, cfg.train.keep_every_n_steps), best,
+        callbacks=[FiniteGuard(cfg.train.on_nonfinite, ckpt_dir / LAST),  # first: before any checkpoint of a step
+                   validation, *callbacks, curve, BudgetCheckpoints(run_dir, cfg.train.keep_every_n_steps), best,
                    ResumeCheckpoint(ckpt_dir, cfg.train.checkpoint_every_n_steps)],
         logger=_loggers(cfg, run_dir, resume), limit_val_batches=0,
         num_sanity_val_steps=0, enable_model_summary=t.enable_progress_bar,
         use_distributed_sampler=False,  # MotionDataModule shards its crops itself (in order)
     )
-    trainer.fit(module, datamodule=datamodule, ckpt_path=str(ckpt_dir / LAST) if resume else None)
+    start = str(ckpt_dir / LAST) if resume else cfg.train.branch_from if branch else None
+    trainer.fit(module, datamodule=datamodule, ckpt_path=start)
     if trainer.is_global_zero:
         table = validation_table(module, cache, val_sequences, cfg)
         (run_dir / "val_metrics.md").write_text(table + "\n")
@@ -343,16 +397,25 @@ def run_cache(module: MotionModule, cache_dir: str | Path) -> MotionCache:
 
 
 def test(checkpoint: str | Path, cache_dir: str | None = None, split: str = "test", out_dir: str | Path | None = None,
-         methods: list[str] | None = None, overrides: list[str] = (), progress: bool = False) -> dict[str, dict[str, float]]:
+         methods: list[str] | None = None, overrides: list[str] = (), progress: bool = False,
+         force: bool = False) -> dict[str, dict[str, float]]:
     """Protocol evaluation of a trained module on a prepared dataset's ``split``.
 
     ``cache_dir``: any prepared folder (default: the run's); the run's skeleton and
     normalisation are used, never the folder's. ``overrides``: ``sampler.*`` / ``eval.*``
     ``key=value`` items (e.g. ``sampler.steps=5``). Prints the table; writes
     ``metrics.json`` ({method: {metric: value}}) and ``metrics.md`` only into ``out_dir``
-    when one is given. ``progress``: a per-take bar on stderr.
+    when one is given, with ``scored_on.json`` saying what they were scored on; an ``out_dir``
+    holding a table of something else is refused unless ``force`` (``scored.py``). A
+    non-finite checkpoint or score is a NonFiniteError line; nothing is written then.
+    ``progress``: a per-take bar on stderr.
     """
     module = load_module(checkpoint)
+    wrong, total = nonfinite_count(module.state_dict().values())
+    if wrong:
+        raise NonFiniteError(f"checkpoint {checkpoint} holds {wrong:,} non-finite values of {total:,} "
+                             "(a diverged run): it cannot be scored")
+    own = to_container(module.cfg)
     if overrides:
         module.cfg = with_eval_overrides(module.cfg, list(overrides))
     cfg = module.cfg
@@ -365,14 +428,34 @@ def test(checkpoint: str | Path, cache_dir: str | None = None, split: str = "tes
     sequences = cache.split_features(split)
     if not sequences:
         raise ValueError(f"{cache.root} has no {split!r} takes")
+    if out is not None:  # what the table will be of, checked against what the folder holds
+        rows = [*(methods or module.method_names()), "mean pose", "GT"]
+        scored = ScoredOn(weights_stamp(module.state_dict()), portable(str(cache.root)), split,
+                          [s.name for s in sequences], rows, to_container(cfg)["sampler"], cfg.eval.seed)
+        if not force:
+            _check_same_table(out, scored, own)
     results = _score(module, sequences, cache.offsets, cfg, methods, progress=progress)
     gt = evaluate_ground_truth(sequences)
     table = render_table(results, gt)
     metrics = {r.method: r.mean for r in results + [gt]}
+    check_finite_metrics(metrics, f"test of {checkpoint} on {split}")
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-        (out / "metrics.json").write_text(json.dumps(metrics, indent=1))
+        (out / "metrics.json").write_text(json.dumps(metrics, indent=1, allow_nan=False))
+        scored.write(out)
         # The cache as a portable path (relative to the project, or ${mocap:}/...), like config.yaml.
         (out / "metrics.md").write_text(f"{len(sequences)} {split} takes of {portable(str(cache.root))}\n\n{table}\n")
     print(f"{len(sequences)} {split} takes of {cache.root}\n\n{table}")
     return metrics
+
+
+def _check_same_table(out: Path, scored: ScoredOn, own: dict) -> None:
+    """One ConfigError line when ``out`` holds a table of something other than ``scored``."""
+    try:
+        previous = ScoredOn.read(out, own["sampler"], own["eval"]["seed"])
+    except ValueError as err:
+        raise ConfigError(f"--out {out}: {err}; pass --force to replace it") from None
+    differences = previous.differences(scored) if previous is not None else []
+    if differences:
+        raise ConfigError(f"--out {out} holds a table of something else: this one is of {'; '.join(differences)} "
+                          "(pass --force to replace it, or pick another --out)")

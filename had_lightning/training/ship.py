@@ -13,12 +13,14 @@ when bandai2 was among its training takes). ``sampler.*``/``eval.*`` may be set 
 from __future__ import annotations
 
 import json
+import os
 import shutil
 from pathlib import Path
 
 import torch
+from omegaconf import OmegaConf
 
-from ..config import ConfigError, from_container, portable, to_container, to_yaml
+from ..config import PATH_KEYS, ConfigError, from_container, portable, to_container
 from .run import find_checkpoint, read_checkpoint, with_eval_overrides
 
 CMU_CREDIT = ("The data used in this project was obtained from mocap.cs.cmu.edu. "
@@ -53,6 +55,38 @@ def data_note(cfg, sources: set[str], overrides: list[str]) -> str:
     return "\n".join(lines)
 
 
+def absolute_paths(tree: dict) -> list[tuple[str, str]]:
+    """(key, path) for every PATH_KEYS value of a stored config that is absolute."""
+    found: list[tuple[str, str]] = []
+    for key in PATH_KEYS:
+        node = tree
+        for name in key.split("."):
+            node = node.get(name) if isinstance(node, dict) else None
+        values = node if isinstance(node, (list, tuple)) else [node]
+        found += [(key, str(v)) for v in values if v is not None and os.path.isabs(str(v))]
+    return found
+
+
+def shipped_config(cfg) -> dict:
+    """``cfg`` as a shipped run stores it: every path portable (a ConfigError line if one cannot be).
+
+    A cache folder outside the project becomes ``cache/<its name>``: a cache is made again from
+    the sources and the split wherever the run goes. ``run_dir`` is the shipped folder itself
+    (relative when it is inside the project). Any other path outside the project and the mocap
+    root (the user's own data) would name the shipping machine's disk: refused.
+    """
+    tree = to_container(cfg)
+    data = tree["data"]
+    if os.path.isabs(data["cache_dir"]):
+        data["cache_dir"] = f"cache/{Path(data['cache_dir']).name}"
+    foreign = [(k, v) for k, v in absolute_paths(tree) if k != "run_dir"]
+    if foreign:
+        key, value = foreign[0]
+        raise ConfigError(f"config error at '{key}': {value} is outside the project and the mocap root, so a shipped "
+                          "run cannot name it portably (move it under one of them, or ship from a run that does)")
+    return tree
+
+
 def ship(run: str | Path, out: str | Path, overrides: list[str] = (), force: bool = False) -> Path:
     """Copy ``run``'s best checkpoint and tables into ``out`` as described above; returns ``out``."""
     run, out = Path(run), Path(out)
@@ -64,11 +98,12 @@ def ship(run: str | Path, out: str | Path, overrides: list[str] = (), force: boo
     cfg = with_eval_overrides(cfg, list(overrides)) if overrides else cfg
     sources = _sources_seen(cfg, run)
     cfg.run_dir = str(out.resolve())
+    stored = shipped_config(cfg)
     slim = {key: raw[key] for key in ("state_dict", "pytorch-lightning_version", "epoch", "global_step") if key in raw}
-    slim["hyper_parameters"] = {"config": to_container(cfg)}
+    slim["hyper_parameters"] = {"config": stored}
     (out / "checkpoints").mkdir(parents=True, exist_ok=True)
     torch.save(slim, out / "checkpoints" / "best.ckpt")
-    (out / "config.yaml").write_text(to_yaml(cfg))
+    (out / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(stored)))
     for name in ("val_history.jsonl", "val_metrics.md", "training_curve.png", "budgets.jsonl"):
         if (run / name).exists():
             shutil.copyfile(run / name, out / name)
