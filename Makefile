@@ -1,6 +1,7 @@
 # Two commands do all the set-up on a fresh machine:
 #   make fit   - create .venv if needed, prepare the bundled data, train HAD
-#   make test  - create .venv if needed, run the test suite
+#   make test  - create .venv if needed, run the test suite (its fast tier, ~10 min on 2 cores)
+#   make test-slow - the slow tier (training, subprocesses, servers, notebooks); CI runs both
 #   make demo  - create .venv if needed, reconstruct, score and draw the bundled example (~1 min)
 PYTHON ?= python3
 VENV := .venv
@@ -10,7 +11,7 @@ DATA ?= ../shared/data/mocap
 export WANDB_MODE ?= offline
 export WANDB_SILENT ?= true
 
-.PHONY: env fit test demo data notebooks clean
+.PHONY: env fit test test-slow test-all demo data notebooks clean
 
 LOCKS := requirements/runtime.lock requirements/dev.lock
 
@@ -31,7 +32,14 @@ data: $(STAMP)
 fit: $(STAMP)
 	$(PY) -m had_lightning fit "data.sources=[$(DATA)]"
 
+# The suite in two tiers (tests/conftest.py SLOW marks the slow end-to-end cases).
 test: $(STAMP)
+	$(PY) -m pytest -q -m "not slow"
+
+test-slow: $(STAMP)
+	$(PY) -m pytest -q -m slow
+
+test-all: $(STAMP)
 	$(PY) -m pytest -q
 
 demo: $(STAMP)

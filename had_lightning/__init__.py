@@ -2,7 +2,10 @@
 
 Plain networks live in ``models``, diffusion math in ``diffusion``, geometry in
 ``geometry``, data in ``data``, protocol metrics in ``metrics`` and ``evaluation``;
-``training`` wraps them in Lightning. ``python -m had_lightning --help`` lists commands.
+``inference`` turns a trained model into poses (predictor, backends, ONNX export),
+``training`` wraps the networks in Lightning, ``apps`` is what a user runs. The floors
+they import along are in ``tests/test_layers.py``. ``python -m had_lightning --help``
+lists commands.
 
 The Python API (``apps.api``; imported on first use, so ``import had_lightning`` stays light):
 
@@ -14,7 +17,7 @@ The Python API (``apps.api``; imported on first use, so ``import had_lightning``
 * ``protocol_metrics(pred_positions, gt_positions, pred_rot6d, gt_rot6d)``: score your own predictions.
 """
 
-__version__ = "0.1.0"
+from .version import __version__
 
 _API = ("load_pretrained", "reconstruct", "Stream", "protocol_metrics", "Reconstruction", "tracking_from_arrays")
 __all__ = ["__version__", *_API]

@@ -10,13 +10,15 @@ import importlib
 import sys
 from pathlib import Path
 
-from . import __version__
+from .version import __version__
 
 
 #: Modules that add commands: each has ``register(subparsers)`` and imports its heavy
 #: dependencies inside the command's function, so ``--help`` stays fast.
 COMMAND_MODULES = (
     "had_lightning.sweeps.commands",  # sweep, table, budget
+    "had_lightning.sweeps.compare",  # compare (paired intervals from test folders)
+    "had_lightning.apps.blender",  # blender (open or save a BVH in Blender)
     "had_lightning.apps.commands",  # reconstruct, render, export
     "had_lightning.bench.commands",  # bench
     "had_lightning.training.commands",  # ship
@@ -29,7 +31,7 @@ def _data_prepare(args: argparse.Namespace) -> int:
     import math
 
     from .data.cache import ReaderOptions, SourceError, format_summary, load_manifest, prepare
-    from .data.datamodule import DataConfig
+    from .data.config import DataConfig
     from .data.motion import MocapError
     from .data.splits import SIDES, SplitSpec, load_split
     from .data.units import check_unit
@@ -78,7 +80,7 @@ def _data_prepare(args: argparse.Namespace) -> int:
 
 def _data_info(args: argparse.Namespace) -> int:
     from .data.cache import format_summary, load_manifest
-    from .data.datamodule import DataConfig
+    from .data.config import DataConfig
 
     cache = Path(args.cache or DataConfig().cache_dir)
     try:
@@ -130,12 +132,11 @@ def _test(args: argparse.Namespace) -> int:
     if (bad := _threads(args)) is not None:
         print(f"error: {bad}", file=sys.stderr)
         return 2
+    from .inference.checkpoints import find_checkpoint, resolve_run
     from .training.commands import exit_code
-    from .training.run import find_checkpoint, test
+    from .training.run import test
 
     def run() -> None:
-        from .apps.model import resolve_run
-
         ckpt = Path(args.ckpt) if args.ckpt else find_checkpoint(resolve_run(args.run))
         test(ckpt, cache_dir=args.cache, split=args.split, out_dir=args.out, methods=args.method or None,
              overrides=args.overrides, progress=not args.quiet, force=args.force)

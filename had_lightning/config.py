@@ -22,12 +22,12 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from .data.datamodule import REPO_ROOT, DataConfig
+from .data.config import REPO_ROOT, DataConfig
 from .paths import MOCAP_MARK, PATH_KEYS, PROJECT_FOLDERS, absolute, localize, map_paths, mocap_root, portable  # noqa: F401
 from .diffusion import SamplerConfig, ScheduleConfig
 from .models import AGRoLConfig, AvatarPoserConfig, HANConfig
 from .data.units import UNIT_CHOICES
-from .training.losses import DiffusionLoss
+from .models.losses import DiffusionLoss
 
 EXPERIMENT_DIR = REPO_ROOT / "configs" / "experiment"
 
@@ -85,7 +85,7 @@ class TrainConfig:
     # L_total = L_coarse + L_final (Eq. 16); False trains on L_final alone (Table 2 "w/o IS").
     intermediate_supervision: bool = True
     # The diffusion networks' x0 loss: AGRoL's per-joint L2 or Eq. (3)'s squared L2
-    # (training/losses.py). Measured (RESULTS.md "Fidelity switches", 512 steps, val): the
+    # (models/losses.py). Measured (RESULTS.md "Fidelity switches", 512 steps, val): the
     # squared L2 is worse on both counts (HAD 15.55 cm / jitter 63.6 against 15.25 / 38.1).
     loss: DiffusionLoss = DiffusionLoss.per_joint_l2
     # 32 epochs x 64 steps = 2048 optimiser steps: the shipped pretrained/had_default, the
@@ -121,9 +121,11 @@ class TrainConfig:
 @dataclass
 class EvalConfig:
     # The HAD validation callback's period (and at the last epoch). Validation draws its noise
-    # from its own generators, so it never changes what a fit learns; with 32 the default fit
-    # validates once, at its end, and its best.ckpt is its last weights.
-    every_n_epochs: int = 32
+    # from its own generators, so it never changes what a fit learns; with 4 the default fit
+    # (32 epochs) validates 8 times, so training_curve.png is a curve and best.ckpt the best of
+    # 8 (each ~40 s for the pair on 30 val takes here: ~5 min of a ~31 min fit). Long step-budget
+    # fits set their own (the 16k campaign: 32, every 2048 steps).
+    every_n_epochs: int = 4
     # Windows per batch in the protocol loop (many windows at once is the fast path).
     batch_windows: int = 64
     # Seed of the sampler's noise, so a checkpoint always gives the same numbers.
@@ -131,6 +133,9 @@ class EvalConfig:
     # Validate on at most this many val takes (0: all; the 4 h data has 281); the test command
     # uses all.
     max_sequences: int = 30
+    # `test` also scores every method with each wrist put on its hand tracker by the arm IK
+    # (geometry/arm_ik.py), as extra rows "<method>+ik"; the protocol rows stay network-only.
+    arm_ik: bool = False
 
 
 @dataclass

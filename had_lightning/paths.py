@@ -15,7 +15,7 @@ import os
 
 from omegaconf import OmegaConf
 
-from .data.datamodule import REPO_ROOT, default_mocap_root
+from .data.config import REPO_ROOT, default_mocap_root
 
 #: The config keys that hold paths (a str, an optional str or a list of str).
 PATH_KEYS = ("run_dir", "data.sources", "data.cache_dir", "data.split", "data.smplh_model", "data.mappings",

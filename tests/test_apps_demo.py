@@ -29,7 +29,11 @@ def test_demo_writes_every_output_and_they_open(tmp_path, mocap_root, capsys):
     printed = capsys.readouterr().out
     assert "against the mocap: MPJPE" in printed and "next:" in printed and "make fit" in printed
     files = {p.name for p in out.iterdir()}
-    assert {"salsa05.bvh", "salsa05.npz", "salsa05.mp4", "salsa05_timeline.png", "salsa05_joint_errors.png"} <= files
+    assert {"salsa05.bvh", "salsa05_arm_ik.bvh", "salsa05.npz", "salsa05.mp4", "salsa05_timeline.png",
+            "salsa05_joint_errors.png"} <= files
+    ik_line = next(l for l in printed.splitlines() if "with --arm-ik" in l)
+    hand = float(ik_line.split("Hand PE ")[1].split()[0])
+    assert hand < 0.5, ik_line  # cm: the wrists on the trackers
     for name in files:
         assert str(out / name) in printed  # it says where each one is
     with np.load(out / "salsa05.npz") as z:
@@ -48,7 +52,7 @@ def test_demo_writes_every_output_and_they_open(tmp_path, mocap_root, capsys):
 
 
 def test_a_shipped_run_name_works_wherever_run_takes_a_folder(tmp_path, capsys):
-    from had_lightning.apps.model import PRETRAINED_DIR, resolve_run
+    from had_lightning.inference.checkpoints import PRETRAINED_DIR, resolve_run
 
     assert resolve_run("had_default") == PRETRAINED_DIR / "had_default"
     assert resolve_run(str(REPO / "pretrained" / "agrol")) == REPO / "pretrained" / "agrol"

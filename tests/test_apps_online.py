@@ -9,21 +9,14 @@ import pytest
 import torch
 
 from apps_support import WINDOW, load_tiny, one_thread, tiny_run
-from had_lightning.apps.online import (
-    NoiseMode,
-    StreamingReconstructor,
-    module_sampler,
-    online_predictions,
-    sampler_predictor,
-    stream_sparse,
-)
+from had_lightning.apps.online import StreamingReconstructor, online_predictions, stream_sparse
 from had_lightning.apps.online_eval import measure_latency, split_takes
 from had_lightning.apps.reconstruct import pose_from_rot6d
 from had_lightning.cli import main as cli_main
 from had_lightning.data.dataset import MotionCache
 from had_lightning.diffusion import composite_sample
 from had_lightning.geometry import MOTION_DIM, Joint, matrix_to_quaternion, quaternion_to_matrix
-from had_lightning.training.module import window_generators
+from had_lightning.inference import NoiseMode, predictor, sampler_denoisers, window_generators
 
 FRAMES = WINDOW + 30  # past the point where the window fills
 
@@ -49,12 +42,12 @@ def push_all(streamer, positions, quaternions):
     return [streamer.push(p, q) for p, q in zip(positions, quaternions)]
 
 
-def test_module_sampler_is_what_the_module_predictor_runs(module):
+def test_sampler_denoisers_are_what_the_module_predictor_runs(module):
     # The online predictor rebuilds the module's sampler; with the protocol's per-window
     # generators it must give the module's own numbers.
     sparse = torch.randn(3, WINDOW, 54)
     for name in ("had", "han_sp", "amr_only"):
-        denoisers, config = module_sampler(module, name)
+        denoisers, config = sampler_denoisers(module, name)
         with torch.no_grad():
             x0 = composite_sample(denoisers, sparse, module.schedule, config, window_generators(sparse, module.cfg.eval.seed),
                                   motion_dim=MOTION_DIM, upper_mask=module.upper_mask)
@@ -72,7 +65,7 @@ def test_push_equals_the_batched_online_predictions(module, take, noise):
     # The rotations the stream sees, bit for bit (per-window noise is seeded by the input's bytes).
     seen = quaternion_to_matrix(matrix_to_quaternion(rotations))
     rows = stream_sparse(positions, seen, valid)
-    rot6d = online_predictions(sampler_predictor(module, "had", noise), rows, WINDOW, batch_size=16)
+    rot6d = online_predictions(predictor(module, "had", noise=noise), rows, WINDOW, batch_size=16)
     from had_lightning.apps.online import held_positions
 
     _, _, joints = pose_from_rot6d(rot6d, module.offsets.double(), held_positions(positions, valid)[:, 0])
@@ -181,13 +174,13 @@ def test_the_hand_loss_skips_takes_too_short_for_its_second_after(module, take):
     # after its middle (as many bandai2 takes are), is left out rather than read past its end.
     from had_lightning.apps.online_eval import Take, hand_loss, shortest_loss_take
 
-    predictor = sampler_predictor(module, "had", NoiseMode.fixed)
+    fixed = predictor(module, "had", noise=NoiseMode.fixed)
     span = 60  # frames: the default 1 s at 60 fps
     frames = 2 * span + WINDOW + 32  # 200: a window and 2 s fit, but the middle is 100 frames from the end
     assert frames < shortest_loss_take(span, WINDOW) <= 4 * span
     assert take.positions.shape[0] >= 4 * span
     short = Take(take.name, take.positions[:frames], take.rotations[:frames], take.features, take.offsets)
     with pytest.raises(ValueError, match=r"no take is long enough \(239 frames\)"):
-        hand_loss(predictor, [short], WINDOW)
-    result = hand_loss(predictor, [short, take], WINDOW)
+        hand_loss(fixed, [short], WINDOW)
+    result = hand_loss(fixed, [short, take], WINDOW)
     assert result.takes == 1 and math.isfinite(result.after["lost_joint_pe"])

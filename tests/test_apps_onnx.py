@@ -11,12 +11,11 @@ import pytest
 import torch
 
 from apps_support import WINDOW, load_tiny, one_thread, tiny_overrides, tiny_run
-from had_lightning.apps.onnx_export import TOLERANCE, export, unrolled_sampler
-from had_lightning.apps.online import module_sampler
 from had_lightning.cli import main as cli_main
 from had_lightning.diffusion import SamplerKind, composite_sample
 from had_lightning.geometry import MOTION_DIM, SPARSE_DIM
-from had_lightning.training.module import window_generators
+from had_lightning.inference import sampler_denoisers, window_generators
+from had_lightning.inference.onnx_export import TOLERANCE, export, unrolled_sampler
 
 ort = pytest.importorskip("onnxruntime")
 
@@ -57,7 +56,7 @@ def test_unrolled_sampler_is_the_composite_sampler(module, method):
 
 
 def test_unrolled_ddim_is_the_composite_ddim(module):
-    denoisers, config = module_sampler(module, "had")
+    denoisers, config = sampler_denoisers(module, "had")
     config = replace(config, kind=SamplerKind.ddim, eta=0.5)
     cond = torch.randn(2, WINDOW, SPARSE_DIM)
     generators = window_generators(cond, 7)
@@ -65,7 +64,7 @@ def test_unrolled_ddim_is_the_composite_ddim(module):
     with torch.no_grad():
         want = composite_sample(denoisers, cond, module.schedule, config, generators, motion_dim=MOTION_DIM,
                                 upper_mask=module.upper_mask) * module.std + module.mean
-        from had_lightning.apps.onnx_export import UnrolledSampler, X0Denoiser, sampler_steps
+        from had_lightning.inference.onnx_export import UnrolledSampler, X0Denoiser, sampler_steps
 
         nets = {"ap": X0Denoiser(module.networks["han_ap"]), "sp": X0Denoiser(module.networks["han_sp"])}
         got = UnrolledSampler(nets, sampler_steps(module.schedule, config), module.upper_mask, module.mean, module.std)(cond, noise)
@@ -93,14 +92,14 @@ def test_onnxruntime_reproduces_pytorch(exported, module):
 
 
 def test_fixed_noise_file_is_the_online_noise(exported, module):
-    from had_lightning.apps.online import NoiseMode, sampler_predictor
+    from had_lightning.inference import NoiseMode, predictor
 
     noise = np.load(exported.folder / "fixed_noise.npy")
     assert noise.shape == (8, 1, WINDOW, MOTION_DIM)
     session = ort.InferenceSession(str(exported.folder / "had_sampler_R8.onnx"), providers=["CPUExecutionProvider"])
     cond = torch.randn(1, WINDOW, SPARSE_DIM)
     got = session.run(None, {"cond": cond.numpy(), "noise": noise})[0]
-    want = sampler_predictor(module, "had", NoiseMode.fixed)(cond).numpy()
+    want = predictor(module, "had", noise=NoiseMode.fixed)(cond).numpy()
     assert np.abs(got - want).max() < TOLERANCE
 
 
@@ -181,14 +180,13 @@ def test_export_without_its_extra_stops_in_one_line(run_dir, tmp_path, capsys, m
 def test_onnxruntime_backend_samples_what_pytorch_samples(module):
     """``stream --backend onnxruntime``: the same sampler loop with each HAN run by ONNX
     Runtime gives PyTorch's poses (fixed and per-window noise alike)."""
-    from had_lightning.apps.backends import Backend, resolve
-    from had_lightning.apps.online import NoiseMode, sampler_predictor
+    from had_lightning.inference import Backend, NoiseMode, predictor, resolve
 
     assert resolve("auto") is Backend.onnxruntime  # the [export] extra is installed in the test env
     sparse = torch.randn(2, WINDOW, SPARSE_DIM, generator=torch.Generator().manual_seed(3))
     for noise in NoiseMode:
-        eager = sampler_predictor(module, "had", noise, backend="eager")(sparse)
-        ort = sampler_predictor(module, "had", noise, backend="onnxruntime")(sparse)
+        eager = predictor(module, "had", noise=noise, backend="eager")(sparse)
+        ort = predictor(module, "had", noise=noise, backend="onnxruntime")(sparse)
         assert (ort - eager).abs().max().item() < TOLERANCE, noise
-    assert (sampler_predictor(module, "had", NoiseMode.fixed)(sparse)
-            - sampler_predictor(module, "had", NoiseMode.per_window)(sparse)).abs().max() > 1e-3  # noise matters
+    assert (predictor(module, "had", noise=NoiseMode.fixed)(sparse)
+            - predictor(module, "had", noise=NoiseMode.per_window)(sparse)).abs().max() > 1e-3  # noise matters

@@ -55,9 +55,9 @@ def test_from_mocap_is_the_protocol_prediction(run_dir, prepared_cache):
     assert torch.allclose(tracking.sparse().float(), features.sparse, atol=1e-5)
     # ... so the same output wherever the sampler's noise does not hang on the input's last bit
     # (the protocol seeds each window's noise by its bytes; fixed noise shows the rest agrees).
-    from had_lightning.apps.online import NoiseMode, sampler_predictor
+    from had_lightning.inference import NoiseMode, predictor
 
-    fixed = sampler_predictor(module, "had", NoiseMode.fixed)
+    fixed = predictor(module, "had", noise=NoiseMode.fixed)
     ours = predict_sequences(fixed, [type("S", (), {"sparse": tracking.sparse().float()})], window=WINDOW)[0]
     theirs = predict_sequences(fixed, [features], window=WINDOW)[0]
     assert torch.allclose(ours, theirs, atol=1e-3)
@@ -203,7 +203,8 @@ def test_reconstruct_is_evaluate_on_the_same_take_and_seed(run_dir, prepared_cac
 
 
 def test_online_reconstruction_is_causal(run_dir, prepared_cache):
-    from had_lightning.apps.online import NoiseMode, online_predictions, sampler_predictor, stream_sparse
+    from had_lightning.apps.online import online_predictions, stream_sparse
+    from had_lightning.inference import NoiseMode, predictor
     from had_lightning.apps.tracking_io import Tracking
 
     module = load_tiny(run_dir)
@@ -213,7 +214,7 @@ def test_online_reconstruction_is_causal(run_dir, prepared_cache):
     first = reconstruct(module, short, "had", online=True, batch_size=16)
     # The causal reconstructor's own numbers (what `stream` pushes), computed at once.
     rows = stream_sparse(short.positions, short.rotations)
-    rot6d = online_predictions(sampler_predictor(module, "had", NoiseMode.fixed), rows, WINDOW, 16)[1:]
+    rot6d = online_predictions(predictor(module, "had", noise=NoiseMode.fixed), rows, WINDOW, 16)[1:]
     from had_lightning.apps.model import pose_from_rot6d
 
     _, _, joints = pose_from_rot6d(rot6d, module.offsets.double(), short.positions[1:, 0])

@@ -9,9 +9,9 @@ import pytest
 import torch
 from torch import nn
 
-from had_lightning.bench.flops import count_flops
-from had_lightning.bench.sampling import MODELS
-from had_lightning.bench.timing import Timing, interleaved
+from had_lightning.bench.tools.flops import count_flops
+from had_lightning.bench.tools.subjects import MODELS
+from had_lightning.bench.tools.timing import Timing, interleaved
 from had_lightning.cli import main as cli_main
 
 
@@ -106,7 +106,7 @@ def test_bench_json_online_training_and_table(quick):
 
 
 def test_bench_draws_its_roofline_beside_an_explicit_out(quick, tmp_path):
-    from had_lightning.bench.roofline import roofline_points, write_roofline
+    from had_lightning.bench.sampling.roofline import roofline_points, write_roofline
 
     result, _ = quick
     points = roofline_points(result)
@@ -160,9 +160,9 @@ def test_count_flops_counts_a_linear_and_attention():
 def test_operating_points_time_both_methods_in_each_backend():
     # Every backend gets its own AGRoL row and its HAD rows are ratios to that one; the
     # ONNX Runtime path samples the same poses as eager fp32 (same noise per window).
-    from had_lightning.bench.operating import operating_points
-    from had_lightning.bench.pareto import batch_predictor
-    from had_lightning.bench.sampling import build_modules, random_sparse, size_config
+    from had_lightning.bench.sampling.operating_points import operating_points
+    from had_lightning.inference import batch_predictor
+    from had_lightning.bench.tools.subjects import build_modules, random_sparse, size_config
 
     cfg = size_config("tiny")
     rows = operating_points(cfg, (2,), batch=2, rounds=1, fast="bf16", had_checkpoint=None, agrol_checkpoint=None,
@@ -190,8 +190,8 @@ def test_operating_points_time_a_checkpoint_at_its_own_size(tmp_path_factory, pr
     # scored on its own val takes; AGRoL, given no checkpoint, at the bench's size.
     from dataclasses import replace
 
-    import had_lightning.bench.operating as operating
-    from had_lightning.bench.sampling import size_config
+    import had_lightning.bench.sampling.operating_points as operating
+    from had_lightning.bench.tools.subjects import size_config
 
     from apps_support import WINDOW, tiny_run
 

@@ -20,7 +20,7 @@ from had_lightning.config import (
     load_config,
     to_container,
 )
-from had_lightning.data.datamodule import default_mocap_root
+from had_lightning.data.config import default_mocap_root
 from had_lightning.data.dataset import SkeletonPolicy
 
 EXPERIMENTS = sorted(EXPERIMENT_DIR.glob("*.yaml"))

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from had_lightning.config import load_config, to_container
-from had_lightning.training.losses import DiffusionLoss, diffusion_loss, per_joint_l2, squared_l2
+from had_lightning.models.losses import DiffusionLoss, diffusion_loss, per_joint_l2, squared_l2
 from had_lightning.training.module import MotionModule
 
 TINY = ["han.latent_dim=16", "han.ife_blocks=1", "han.hmr_dim=8", "data.window=12", "train.compile=false"]
@@ -104,7 +104,7 @@ def test_a_config_stored_before_a_default_changed_means_the_former_default():
     record the joint clip it was trained with, while new configs take the new defaults."""
     from had_lightning.config import from_container
     from had_lightning.models import TFPUpsample
-    from had_lightning.training.run import read_checkpoint
+    from had_lightning.inference.checkpoints import read_checkpoint
 
     ckpt = Path(__file__).resolve().parents[1] / "pretrained" / "had_cmu" / "checkpoints" / "best.ckpt"
     stored = read_checkpoint(ckpt)["hyper_parameters"]["config"]

@@ -177,12 +177,12 @@ def test_tfp_interp_upsampling_is_linear_interpolation_then_a_per_frame_mlp():
 
 
 def test_a_han_with_the_linear_first_up_is_the_han_with_interpolate_first():
-    """The speed swap in TFP's Up (bench.kernels) changes no number: the whole network's
+    """The speed swap in TFP's Up (bench.sampling.kernel_swaps) changes no number: the whole network's
     output and its gradients equal the interpolate-first Up's, fp32, same weights."""
     import copy
     import types
 
-    from had_lightning.bench.kernels import _interpolate_first_up
+    from had_lightning.bench.sampling.kernel_swaps import _interpolate_first_up
 
     torch.manual_seed(0)
     cfg = replace(SMALL, tfp_upsample=TFPUpsample.interp_mlp, frames=30)

@@ -33,7 +33,8 @@ pytestmark = pytest.mark.usefixtures("one_thread")  # conftest.py
 # ---- what the loader trains on ----------------------------------------------------------
 def test_the_datamodule_trains_on_the_split_files_training_takes_only(prepared_cache):
     """The take ids the training crops are drawn from, against the split file read on its own."""
-    from had_lightning.data.datamodule import DataConfig, MotionDataModule
+    from had_lightning.data.config import DataConfig
+    from had_lightning.training.datamodule import MotionDataModule
     from had_lightning.data.splits import load_split
 
     dm = MotionDataModule(DataConfig(cache_dir=str(prepared_cache), split=str(BUNDLED_SPLIT), auto_prepare=False,
@@ -69,7 +70,7 @@ def _grads(module, loss) -> dict[str, torch.Tensor]:
 
 @pytest.mark.filterwarnings("ignore:You are trying to")
 def test_the_coarse_term_is_in_the_loss_and_reaches_the_coarse_heads_gradients(prepared_cache):
-    from had_lightning.training.losses import per_joint_l2
+    from had_lightning.models.losses import per_joint_l2
 
     module, batch = _module_and_batch(prepared_cache)
     x0 = (batch["motion"] - module.mean) / module.std
@@ -101,7 +102,7 @@ def test_the_coarse_term_is_in_the_loss_and_reaches_the_coarse_heads_gradients(p
 def test_export_exits_2_when_onnxruntime_differs_by_more_than_1e_4(diff, code, tmp_path, capsys, monkeypatch):
     """The failure path of ``export``, with the tolerance written here (1e-4), not imported."""
     import had_lightning.apps.model as model_mod
-    import had_lightning.apps.onnx_export as onnx_export
+    import had_lightning.inference.onnx_export as onnx_export
     from had_lightning.cli import main as cli_main
 
     out = tmp_path / "onnx"

@@ -62,7 +62,7 @@ def test_notebook_runs(name, sources, monkeypatch):
     text = "\n".join(o.get("data", {}).get("text/markdown", "") for o in outputs)
     assert "ours" in text and "paper" in text and " ± " in text  # two seeds: mean ± std
     if name != "table1":
-        assert "holds" in text or "does not hold" in text
+        assert "holds" in text or "reversed" in text or "unresolved" in text
     assert any("image/png" in o.get("data", {}) for o in outputs), "no plot"
     for source in notebook.cells:  # the notebooks call the package; they hold no logic of their own
         if source.cell_type == "code":

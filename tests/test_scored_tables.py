@@ -71,7 +71,7 @@ def test_the_same_table_again_is_written_and_others_are_refused(shipped_copy, on
     base = ["test", "--run", str(shipped_copy), "--cache", str(one_take), "--out", str(out), "--quiet"]
     assert cli_main([*base, "--method", "han_sp"]) == 0
     first = _tables(out)
-    assert set(first) == {"metrics.json", "metrics.md", "scored_on.json"}
+    assert set(first) == {"metrics.json", "metrics.md", "metrics_by_source.json", "scored_on.json"}
     assert cli_main([*base, "--method", "han_sp"]) == 0  # identical: a re-score is not another table
     assert _tables(out) == first
     capsys.readouterr()

@@ -10,7 +10,8 @@ import pytest
 import torch
 
 from had_lightning.cli import main as cli_main
-from had_lightning.training.run import load_module, read_checkpoint
+from had_lightning.inference.checkpoints import read_checkpoint
+from had_lightning.training.run import load_module
 
 REPO = Path(__file__).resolve().parents[1]
 SHIPPED = REPO / "pretrained" / "had_cmu"  # trained on the bundled CMU split

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from had_lightning.bench.commands import merge_training_speedup
-from had_lightning.bench.speedup import BASELINE, WAYS, default_way, training_speedup
+from had_lightning.bench.training.ways_of_running import BASELINE, WAYS, default_way, training_speedup
 from had_lightning.config import load_config
 
 TINY = ["data.window=24", "data.batch_size=8", "agrol.latent_dim=32", "agrol.num_blocks=2", "train.compile=false"]

@@ -276,7 +276,7 @@ def test_evaluate_sweep_table3_scores_each_plan_without_training(had_checkpoint,
 def test_evaluate_sweep_table4_settings_change_the_numbers(had_checkpoint, tmp_path, monkeypatch):
     """Rows that change the PMR share alone (25 % vs 75 % at R = 8) and R alone (R = 2 vs 8 at
     25 %): each gives other numbers, and each sampling calls the denoisers 2 Rp + Ra times."""
-    import had_lightning.training.module as module_file
+    import had_lightning.inference.predictors as module_file
     from had_lightning.diffusion import composite_sample
 
     calls: list[tuple[int, int]] = []  # (R, denoiser calls) of each composite_sample

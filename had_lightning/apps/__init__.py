@@ -1,15 +1,20 @@
 """What a user runs: reconstruct a take from tracking, stream it live, export to ONNX, render it.
 
-The imports run one way, top to bottom:
+This package owns the user's side: the commands (``commands``), the Python API (``api``:
+``had_lightning.load_pretrained``, ``reconstruct``, ``Stream``, ``protocol_metrics``), the
+file formats (``tracking_io``, ``tracking_files``, ``device``: tracking files, conventions,
+calibration; ``outputs``, ``bvh_writer``: BVH/AMASS ``.npz`` writing, all or nothing), the
+checks of a take (``plausibility``), the take-level flow (``reconstruct``, ``blend``,
+``input_memory``), streaming of tracker frames (``online``: the causal reconstructor;
+``stream_file``, ``online_eval``), rendering (``render``), loading a trained run (``model``),
+the demo and ``progress``. The poses themselves come from ``inference``.
 
-* ``api``: the Python API (``had_lightning.load_pretrained``, ``reconstruct``, ``Stream``,
-  ``protocol_metrics``), which ``commands`` (the CLI) calls;
-* ``reconstruct``: the take-level flow (whole take in, chunks of windows, outputs written as
-  they come); ``stream_file`` and ``online_eval``: a file replayed live, the online measurements;
-* ``online``: the causal, frame-by-frame reconstructor (never imports ``reconstruct``);
-* ``model`` (the trained module, the body from its 6D), ``outputs`` (checks, BVH/AMASS ``.npz``
-  writing, all or nothing), ``tracking_io`` and ``device`` (tracking files, conventions,
-  calibration), ``bvh_writer``, ``render``, ``onnx_export``, ``progress``.
+The imports run one way, top to bottom: ``api`` and ``commands`` -> ``reconstruct`` ->
+``online`` (never ``reconstruct``) -> ``model``, ``outputs``, ``tracking_io`` ->
+``plausibility`` -> ``device``.
 
-Nothing here imports Lightning at import time except through ``model.load_trained``.
+It may import ``inference``, ``training`` (only ``model.load_trained`` and the ``stream``
+command's cache, lazily: nothing here imports Lightning at import time), ``config``, ``data``,
+``evaluation``, ``geometry``, ``metrics``, ``stops`` and ``version``; never ``bench`` or
+``sweeps`` (``tests/test_layers.py``).
 """

@@ -14,9 +14,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ..inference import NoiseMode
 from .device import Calibration, Convention, load_calibration
 from .model import load_pretrained  # noqa: F401 (the API's)
-from .online import NoiseMode, StreamingReconstructor
+from .online import StreamingReconstructor
 from .plausibility import QuatOrder, check_body, check_unit_name, to_xyzw
 from .reconstruct import Reconstruction
 from .reconstruct import reconstruct as reconstruct_take
@@ -81,7 +82,7 @@ def reconstruct(time, positions, quaternions, model, convention: Convention | st
                 method: str | None = None, online: bool = False, fill_gaps: bool = False,
                 calibration: Calibration | str | Path | None = None, tpose_frame: int | None = None,
                 source: str = "arrays", unit: str | None = None, quat_order: QuatOrder | str = QuatOrder.xyzw,
-                overlap: int | None = None, output: Output | str = Output.reconstruction):
+                overlap: int | None = None, output: Output | str = Output.reconstruction, arm_ik: bool = False):
     """A take of tracking arrays (numpy or torch) -> the body, as ``python -m had_lightning reconstruct``.
 
     Args:
@@ -97,6 +98,8 @@ def reconstruct(time, positions, quaternions, model, convention: Convention | st
         overlap: frames neighbouring offline windows share and crossfade over (None: a quarter of
             the window; 0: the protocol's back-to-back windows, with a seam every N frames).
         output: ``"reconstruction"`` or ``"smplx"`` (:func:`smplx_params`).
+        arm_ik: put each wrist on its hand tracker (the arm IK, ``geometry.arm_ik``): the
+            network's arms miss the controllers by centimetres; the rest of the body is unchanged.
 
     Returns:
         ``Reconstruction``: ``time`` (T - 1,), ``local_rotations`` (T - 1, 22, 3, 3) (joint 0
@@ -117,7 +120,8 @@ def reconstruct(time, positions, quaternions, model, convention: Convention | st
                              f"(B, T), got {quaternions.shape} and {time.shape}")
         times = np.broadcast_to(time, positions.shape[:2]).copy()
         bodies = [reconstruct(times[b], positions[b], quaternions[b], module, convention, method, online, fill_gaps,
-                              calibration, tpose_frame, f"{source}[{b}]", unit, quat_order, overlap)
+                              calibration, tpose_frame, f"{source}[{b}]", unit, quat_order, overlap,
+                              arm_ik=arm_ik)
                   for b in range(takes)]
         if output is Output.reconstruction:
             return bodies
@@ -128,7 +132,7 @@ def reconstruct(time, positions, quaternions, model, convention: Convention | st
         return {key: torch.stack([e[key] for e in each]) for key in each[0]}
     tracking = tracking_from_arrays(time, positions, quaternions, convention, fill_gaps, calibration, tpose_frame, source,
                                     unit, quat_order)
-    body = reconstruct_take(module, tracking, method, online=online, overlap=overlap)
+    body = reconstruct_take(module, tracking, method, online=online, overlap=overlap, arm_ik=arm_ik)
     return body if output is Output.reconstruction else smplx_params(body)
 
 

@@ -93,6 +93,8 @@ def _add_input(parser: argparse.ArgumentParser, required: bool = True) -> None:
     parser.add_argument("--overlap", type=int, help="frames neighbouring offline windows share and crossfade over, "
                         "so the take has no seam (default: a quarter of the window, 49 of 196; 0: the protocol's "
                         "back-to-back windows)")
+    parser.add_argument("--arm-ik", action="store_true", help="put each wrist on its hand tracker (arm IK): the "
+                        "network's hands miss the controllers by centimetres; the rest of the body is unchanged")
 
 
 def _inputs(args: argparse.Namespace) -> list[str]:
@@ -100,7 +102,7 @@ def _inputs(args: argparse.Namespace) -> list[str]:
     names = ("input", "from_mocap", "calibration", "smplh", "asf", "ckpt", "reconstruction")
     files = [getattr(args, n, None) for n in names] + list(getattr(args, "mapping", None) or [])
     if getattr(args, "run", None):
-        from .model import resolve_run
+        from ..inference.checkpoints import resolve_run
 
         files += [str(p) for p in (resolve_run(args.run) / "checkpoints").glob("*.ckpt")]
     return [f for f in files if f]
@@ -191,7 +193,7 @@ def _reconstruct_stoppable(args: argparse.Namespace) -> int:
         overlap = _overlap(args, module)
         tracking, truth = _tracking(args, module, stream=True)
         done = reconstruct_to_files(module, tracking, outputs, args.method, online=args.online, truth=truth,
-                                    progress=True, overlap=overlap)
+                                    progress=True, overlap=overlap, arm_ik=args.arm_ik)
     except _faults() as err:
         return _fail(err)
     summary = f"{done.frames} frames ({done.frames / done.fps:.2f} s) by {done.method}"
@@ -235,7 +237,8 @@ def _render_stoppable(args: argparse.Namespace) -> int:
             module = load_trained(args.run, args.ckpt, args.steps)
             overlap = _overlap(args, module)
             tracking, truth = _tracking(args, module)
-            recon = reconstruct(module, tracking, args.method, online=args.online, truth=truth, overlap=overlap)
+            recon = reconstruct(module, tracking, args.method, online=args.online, truth=truth, overlap=overlap,
+                                arm_ik=args.arm_ik)
         else:
             return _fail(ValueError("give --reconstruction FILE.npz, or --run/--ckpt with --input/--from-mocap"))
         written = render_all(recon, video, args.plots, args.still, stride=args.stride, start=args.start,
@@ -256,7 +259,7 @@ def _export(args: argparse.Namespace) -> int:
         check_output_folder(args.out, "ONNX files")
         _threads(args)
         from .model import load_trained
-        from .onnx_export import TOLERANCE, export
+        from ..inference.onnx_export import TOLERANCE, export
 
         report = export(load_trained(args.run, args.ckpt, args.steps), args.out, args.method, check=not args.no_check)
     except _faults() as err:
@@ -282,7 +285,7 @@ def _stream(args: argparse.Namespace) -> int:
                 check_output_file(path, "report")
         _threads(args, default=1)
         from .model import load_trained
-        from .online import NoiseMode
+        from ..inference import NoiseMode
 
         run = args.run if (args.run or args.ckpt) else str(DEFAULT_STREAM_RUN)
         module = load_trained(run, args.ckpt, args.steps)
@@ -290,8 +293,10 @@ def _stream(args: argparse.Namespace) -> int:
             from .stream_file import stream_file
 
             report = stream_file(module, args.input, args.method, NoiseMode(args.noise), args.convention,
-                                 args.calibration, progress=True, backend=args.backend)
+                                 args.calibration, progress=True, backend=args.backend, arm_ik=args.arm_ik)
         else:
+            if args.arm_ik:
+                raise ValueError("--arm-ik: give --input (a split's online accuracy is the network's own)")
             from ..training.run import run_cache
             from .online_eval import online_report
 
@@ -329,6 +334,9 @@ def _demo(args: argparse.Namespace) -> int:
     if result.scores:
         print("  against the mocap: " + ", ".join(f"{METRIC_INFO[k].name} {result.scores[k]:.2f} {METRIC_INFO[k].unit}"
                                                  for k in ("mpjpe", "mpjre", "hand_pe", "jitter", "gt_jitter")))
+        print("  with --arm-ik (wrists on the trackers): " +
+              ", ".join(f"{METRIC_INFO[k].name} {result.scores_ik[k]:.2f} {METRIC_INFO[k].unit}"
+                        for k in ("mpjpe", "hand_pe", "jitter")))
     else:
         print("  (no mocap data found: the example CSV was reconstructed, unscored)")
     print("wrote:")
@@ -383,6 +391,7 @@ def register(commands: argparse._SubParsersAction) -> None:
     stream.add_argument("--input", help="replay this tracking file (.csv, .json, .npz) frame by frame as a live stream")
     stream.add_argument("--convention", default="amass", choices=["amass", "unity"], help="coordinates of --input")
     stream.add_argument("--calibration", help="JSON of per-tracker rotation/offset fixes for --input")
+    stream.add_argument("--arm-ik", action="store_true", help="with --input: put each wrist on its hand tracker")
     stream.add_argument("--cache", help="prepared dataset folder (default: the run's)")
     stream.add_argument("--split", default="test")
     stream.add_argument("--noise", default="fixed", choices=["fixed", "per_window"])

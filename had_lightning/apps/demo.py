@@ -5,7 +5,7 @@ One take, every output: the bundled example's 6 s (``examples/tracking_salsa.csv
 that mocap take (``reconstruct --from-mocap``'s path) so the reconstruction is scored
 against its ground truth; then a BVH, an AMASS ``.npz``, an MP4 and the timeline and
 per-joint error figures in one folder, and the commands to run next. Without the mocap
-data (``data.datamodule.default_mocap_root``) the example CSV is reconstructed instead,
+data (``data.config.default_mocap_root``) the example CSV is reconstructed instead,
 unscored.
 """
 
@@ -15,8 +15,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..data.datamodule import default_mocap_root
-from .model import PRETRAINED_DIR
+from ..data.config import default_mocap_root
+from ..inference.checkpoints import PRETRAINED_DIR
 
 REPO = PRETRAINED_DIR.parent
 EXAMPLE_CSV = REPO / "examples" / "tracking_salsa.csv"
@@ -40,6 +40,7 @@ class DemoResult:
     frames: int
     scores: dict[str, float] = field(default_factory=dict)
     seconds: float = 0.0
+    scores_ik: dict[str, float] = field(default_factory=dict)  # the same poses, wrists on the trackers (arm IK)
 
 
 def _take(module, mocap_root: Path):
@@ -63,12 +64,13 @@ def _take(module, mocap_root: Path):
 def run_demo(out: str | Path = DEFAULT_OUT, run: str | Path = DEFAULT_RUN, mocap_root: str | Path | None = None,
              progress: bool = True) -> DemoResult:
     """Reconstruct the demo take with ``run`` (a folder or a shipped run's name), score it and write
-    ``<out>/salsa05.{bvh,npz,mp4}`` and its ``_timeline.png`` / ``_joint_errors.png``."""
+    ``<out>/salsa05.{bvh,npz,mp4}``, ``salsa05_arm_ik.bvh`` (the wrists on the trackers) and the
+    video's ``_timeline.png`` / ``_joint_errors.png``."""
     from ..geometry import matrix_to_rot6d
     from .api import protocol_metrics
     from .model import load_trained
     from .outputs import check_output_folder
-    from .reconstruct import reconstruct, write_outputs
+    from .reconstruct import reconstruct, with_arm_ik, write_outputs
     from .render import render_all
 
     began = time.perf_counter()
@@ -76,14 +78,17 @@ def run_demo(out: str | Path = DEFAULT_OUT, run: str | Path = DEFAULT_RUN, mocap
     module = load_trained(run)
     tracking, truth, source = _take(module, Path(mocap_root or default_mocap_root()))
     recon = reconstruct(module, tracking, truth=truth)
+    hands_on = with_arm_ik(recon)  # the --arm-ik output: wrists on the controllers
     files = write_outputs(recon, [out / f"{STEM}.bvh", out / f"{STEM}.npz"])
+    files += write_outputs(hands_on, [out / f"{STEM}_arm_ik.bvh"])
     files += render_all(recon, out / f"{STEM}.mp4", stride=VIDEO_STRIDE, dpi=VIDEO_DPI, progress=progress)
-    scores = {}
+    scores, scores_ik = {}, {}
     if truth is not None:
-        scores = protocol_metrics(recon.positions, truth.positions, matrix_to_rot6d(recon.local_rotations),
-                                  matrix_to_rot6d(truth.local_rotations))
+        score = lambda body: protocol_metrics(body.positions, truth.positions,  # noqa: E731
+                                              matrix_to_rot6d(body.local_rotations), matrix_to_rot6d(truth.local_rotations))
+        scores, scores_ik = score(recon), score(hands_on)
     return DemoResult(files=files, source=source, frames=recon.num_frames, scores=scores,
-                      seconds=time.perf_counter() - began)
+                      seconds=time.perf_counter() - began, scores_ik=scores_ik)
 
 
 def next_steps(result: DemoResult, run: str) -> list[str]:

@@ -27,6 +27,8 @@ import torch
 from ..geometry import TRACKER_NAMES, matrix_to_quaternion, quaternion_to_matrix
 
 NUM_TRACKERS = len(TRACKER_NAMES)
+#: A quaternion shorter than this carries no orientation: the sample counts as lost.
+MIN_QUATERNION_NORM = 1e-6
 #: A calibration's quaternion must have unit length within this (it is written, not measured).
 CALIBRATION_NORM_TOLERANCE = 0.01
 #: A device sits centimetres from its joint: an offset beyond this (metres) is a unit fault.

@@ -11,28 +11,9 @@ from pathlib import Path
 import torch
 
 from ..evaluation.loop import head_aligned_positions
-from ..geometry import NUM_JOINTS, ROT6D_DIM, Joint, rot6d_to_matrix
-
-#: ``load_pretrained("had_default")`` looks here (the repository's ``pretrained/``).
-PRETRAINED_DIR = Path(__file__).resolve().parents[2] / "pretrained"
-
-
-def shipped_runs() -> list[str]:
-    """The names of the runs shipped under ``pretrained/`` (``had_default``, ``agrol``, ...)."""
-    return sorted(p.name for p in PRETRAINED_DIR.iterdir() if p.is_dir()) if PRETRAINED_DIR.is_dir() else []
-
-
-def resolve_run(run: str | Path) -> Path:
-    """What ``--run`` names -> its folder: a folder as it is, else a shipped run's name (``pretrained/``).
-    Neither: a FileNotFoundError line naming the shipped runs."""
-    path = Path(run)
-    if path.is_dir():
-        return path
-    shipped = PRETRAINED_DIR / str(run)
-    if path.name == str(run) and shipped.is_dir():  # a bare name, not a path that happens to be missing
-        return shipped
-    raise FileNotFoundError(f"no run folder {run} (nor a shipped run of that name; pretrained/ has: "
-                            f"{', '.join(shipped_runs())})")
+from ..geometry import NUM_JOINTS, ROT6D_DIM, Joint, forward_kinematics, rot6d_to_matrix
+from ..geometry.arm_ik import solve_arms
+from ..inference.checkpoints import PRETRAINED_DIR, find_checkpoint, resolve_run, shipped_runs
 
 
 def load_trained(run: str | Path | None = None, ckpt: str | Path | None = None, steps: int | None = None):
@@ -43,7 +24,7 @@ def load_trained(run: str | Path | None = None, ckpt: str | Path | None = None, 
     """
     from dataclasses import replace
 
-    from ..training.run import find_checkpoint, load_module
+    from ..training.run import load_module
 
     if steps is not None and steps < 1:
         raise ValueError(f"--steps must be at least 1, got {steps}")
@@ -65,23 +46,19 @@ def load_pretrained(name_or_path: str | Path, steps: int | None = None):
                             f"{shipped_runs()})")
 
 
-def default_method(module) -> str:
-    """HAD for the HAN pair, else the module's only network."""
-    return module.method_names(ablations=False)[0]
-
-
-def check_method(module, method: str | None) -> str:
-    """``method`` (default :func:`default_method`) if the module has it, else a ValueError."""
-    method = method or default_method(module)
-    if method not in module.method_names():
-        raise ValueError(f"method {method!r} is not in this run; it has {module.method_names()}")
-    return method
-
-
-def pose_from_rot6d(rot6d: torch.Tensor, offsets: torch.Tensor, head: torch.Tensor
+def pose_from_rot6d(rot6d: torch.Tensor, offsets: torch.Tensor, head: torch.Tensor,
+                    hands: tuple[torch.Tensor, torch.Tensor] | None = None
                     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """(T, 132) predicted 6D, (22, 3) skeleton, (T, 3) tracked head -> local rotations (T, 22, 3, 3),
-    root translation (T, 3) and world positions (T, 22, 3) with the head on ``head``."""
+    root translation (T, 3) and world positions (T, 22, 3) with the head on ``head``.
+
+    ``hands``: the hand trackers' positions (T, 2, 3) and orientations (T, 2, 3, 3), left then
+    right, to put each wrist on its tracker by the arm IK (``geometry.arm_ik``; the ``--arm-ik``
+    switch); None: the network's pose as it is."""
     joint6d = rot6d.to(offsets).unflatten(-1, (NUM_JOINTS, ROT6D_DIM))  # (T, 22, 6)
     positions = head_aligned_positions(joint6d, offsets, head.to(offsets))
-    return rot6d_to_matrix(joint6d), positions[:, Joint.pelvis] - offsets[Joint.pelvis], positions
+    local, root = rot6d_to_matrix(joint6d), positions[:, Joint.pelvis] - offsets[Joint.pelvis]
+    if hands is not None:
+        local = solve_arms(local, offsets, root, hands[0].to(offsets), hands[1].to(offsets))
+        positions = forward_kinematics(local, offsets, root).positions
+    return local, root, positions

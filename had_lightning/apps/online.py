@@ -20,7 +20,7 @@ What the stream does with the inputs (:class:`TrackerStream`):
   with zero velocities, nothing filled in, so no push runs the model more than once;
 * noise (:class:`NoiseMode`): ``fixed`` starts every window's sampler from the same noise,
   so the pose is a smooth function of the input and consecutive frames agree;
-  ``per_window`` is the protocol's per-window seed (``MotionModule.predictor``), which
+  ``per_window`` is the protocol's per-window seed (``inference.predictor``'s default), which
   draws every frame's pose independently and shows as jitter.
 
 :func:`online_predictions` computes the same poses for a whole take in batches (what
@@ -33,21 +33,15 @@ from __future__ import annotations
 import time as _time
 from collections import deque
 from dataclasses import dataclass, replace
-from enum import Enum
-from typing import Callable
 
 import numpy as np
 import torch
 
-from ..diffusion import SamplerConfig, composite_sample
-from ..geometry import MOTION_DIM, TRACKERS, Joint, rest_positions
-from ..training.module import _x0_denoiser, window_generators
-from .backends import Backend, ort_denoisers, resolve
-from .device import NUM_TRACKERS, Calibration, Convention, standing_rotation, to_model_world
-from .model import default_method, pose_from_rot6d
-from .tracking_io import MAX_POSITION_M, MAX_QUATERNION_NORM, MIN_QUATERNION_NORM, hold_last_valid, sparse_from_trackers
-
-Predictor = Callable[[torch.Tensor], torch.Tensor]
+from ..geometry import TRACKERS, Joint, rest_positions
+from ..inference import Backend, NoiseMode, Predictor, default_method, predictor, resolve
+from .device import MIN_QUATERNION_NORM, NUM_TRACKERS, Calibration, Convention, standing_rotation, to_model_world
+from .model import pose_from_rot6d
+from .tracking_io import MAX_POSITION_M, MAX_QUATERNION_NORM, hold_last_valid, sparse_from_trackers
 
 # --- The 54-d row's layout (protocol.md "Input": quantity first, then tracker) ----------
 ORIENTATION = slice(0, 18)
@@ -57,50 +51,7 @@ VELOCITY = slice(45, 54)
 IDENTITY_6D = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0)  # first two columns of the identity
 
 
-class NoiseMode(str, Enum):
-    fixed = "fixed"  # one noise for every window: consecutive poses agree
-    per_window = "per_window"  # the protocol's: each window's own seed (MotionModule.predictor)
-
-
-# --- Predictors ------------------------------------------------------------------------
-
-
-def module_sampler(module, name: str, backend: Backend | str = Backend.eager, sampler: SamplerConfig | None = None
-                   ) -> tuple[dict[str, Callable], SamplerConfig]:
-    """The denoisers and sampler settings ``MotionModule.predictor(name, sampler)`` runs
-    (diffusion only; ``sampler`` default: the run's), the networks run by ``backend``
-    (``apps.backends``)."""
-    keys, sampler = module.sampling_plan(name, sampler)
-    if resolve(backend) is Backend.onnxruntime:
-        return ort_denoisers(module, keys), sampler
-    return {k: _x0_denoiser(module.networks[v]) for k, v in keys.items()}, sampler
-
-
-def sampler_predictor(module, name: str, noise: NoiseMode = NoiseMode.fixed, seed: int | None = None,
-                      backend: Backend | str = Backend.eager, sampler: SamplerConfig | None = None) -> Predictor:
-    """(B, N, 54) -> real 6D (B, N, 132) for method ``name``, with ``noise``'s seeding, the
-    networks run by ``backend``, sampled with ``sampler`` (default: the run's settings)."""
-    eager = resolve(backend) is Backend.eager
-    if not module.is_diffusion or (NoiseMode(noise) is NoiseMode.per_window and eager):
-        return module.predictor(name, sampler=sampler, seed=seed)
-    denoisers, sampler = module_sampler(module, name, backend, sampler)
-    seed = module.cfg.eval.seed if seed is None else seed
-    per_window = NoiseMode(noise) is NoiseMode.per_window
-
-    def predict(sparse: torch.Tensor) -> torch.Tensor:
-        with torch.inference_mode():
-            sparse = sparse.to(module.device)
-            generators = window_generators(sparse, seed) if per_window else fixed_generators(sparse.shape[0], seed)
-            x0 = composite_sample(denoisers, sparse, module.schedule, sampler, generators, motion_dim=MOTION_DIM,
-                                  upper_mask=module.upper_mask)
-        return x0 * module.std + module.mean  # outside inference mode: a normal tensor
-
-    return predict
-
-
-def fixed_generators(count: int, seed: int) -> list[torch.Generator]:
-    """``count`` generators in the same state: every window draws the same noise."""
-    return [torch.Generator().manual_seed(seed) for _ in range(count)]
+# --- Predictions of a whole stream ---------------------------------------------------------
 
 
 def causal_window_index(frames: torch.Tensor, window: int) -> torch.Tensor:
@@ -239,18 +190,20 @@ class StreamingReconstructor:
     lost sample (held). ``calibration`` as in ``tracking_io``. ``time`` (seconds, optional):
     a stamp that does not advance returns the previous pose; one after a gap is used at
     once, with zero velocities (nothing is filled in, so no push ever runs the model twice).
-    ``backend``: what runs the networks (``apps.backends``: eager PyTorch, or ONNX Runtime,
+    ``backend``: what runs the networks (``inference.Backend``: eager PyTorch, or ONNX Runtime,
     ~2.5x faster on one small window; ``auto`` picks ONNX Runtime where it is installed).
+    ``arm_ik``: each wrist put on its hand tracker by the arm IK (``geometry.arm_ik``).
     ``had_lightning.Stream`` is this class.
     """
 
     def __init__(self, module, method: str | None = None, noise: NoiseMode = NoiseMode.fixed,
                  convention: Convention = Convention.amass, calibration: Calibration | None = None,
-                 fps: float = 60.0, backend: Backend | str = Backend.eager):
+                 fps: float = 60.0, backend: Backend | str = Backend.eager, arm_ik: bool = False):
         self.method = method or default_method(module)
+        self.arm_ik = arm_ik  # each wrist put on its hand tracker (geometry.arm_ik)
         self.window = int(module.cfg.data.window)
         self.backend = resolve(backend) if module.is_diffusion else Backend.eager
-        self.predictor = sampler_predictor(module.eval(), self.method, noise, backend=self.backend)
+        self.predictor = predictor(module.eval(), self.method, noise=noise, backend=self.backend)
         self.offsets = module.offsets.detach().double().cpu()
         self.convention = Convention(convention)
         self.calibration = calibration
@@ -298,7 +251,8 @@ class StreamingReconstructor:
         with torch.no_grad():
             rot6d = self.predictor(window[None].float())[0, -1:].double().cpu()  # (1, 132)
         head = self.trackers.last_pos[0:1]  # (1, 3) the head actually used (held if lost)
-        local, root, joints = pose_from_rot6d(rot6d, self.offsets, head)
+        hands = (self.trackers.last_pos[None, 1:], self.trackers.last_rot[None, 1:]) if self.arm_ik else None
+        local, root, joints = pose_from_rot6d(rot6d, self.offsets, head, hands)
         if time is not None and time == time:
             self.last_time = float(time)
         self.last_pose = StreamPose(local_rotations=local[0], root_translation=root[0], positions=joints[0], held=held,

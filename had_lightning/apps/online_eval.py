@@ -18,11 +18,11 @@ import torch
 from ..data.integrity import load_cached
 from ..evaluation import EvalResult, evaluate, head_aligned_positions, render_table
 from ..geometry import HANDS, TRACKER_NAMES, TRACKERS, Joint, matrix_to_quaternion, rot6d_to_matrix
+from ..inference import NoiseMode, Predictor, default_method, predictor
 from ..metrics import protocol_metrics
 from .device import NUM_TRACKERS
-from .model import default_method
 from .progress import Progress
-from .online import NoiseMode, Predictor, StreamingReconstructor, online_predictions, sampler_predictor, stream_sparse
+from .online import StreamingReconstructor, online_predictions, stream_sparse
 from .tracking_io import trackers_from_motion
 
 
@@ -211,7 +211,7 @@ def online_report(module, cache, split: str = "test", method: str | None = None,
                   loss_seconds: float = 1.0, progress: bool = False, backend: str = "eager") -> OnlineReport:
     """Everything ``python -m had_lightning stream`` measures (see :class:`OnlineReport`);
     ``progress``: a bar of the takes streamed on stderr. ``backend`` runs the latency
-    stream's networks (``apps.backends``); the accuracy is PyTorch's (the backends agree to ~1e-6)."""
+    stream's networks (``inference.Backend``); the accuracy is PyTorch's (the backends agree to ~1e-6)."""
 
     method = method or default_method(module)
     window = int(module.cfg.data.window)
@@ -221,21 +221,21 @@ def online_report(module, cache, split: str = "test", method: str | None = None,
     if not takes:
         raise ValueError(f"{cache.root} has no {split!r} takes")
     module.eval()
-    offline = evaluate(module.predictor(method), [t.features for t in takes], cache.offsets.double(), window=window,
+    offline = evaluate(predictor(module, method), [t.features for t in takes], cache.offsets.double(), window=window,
                        batch_size=batch_size, method=method).mean
-    predictor = sampler_predictor(module, method, noise)
+    online = predictor(module, method, noise=noise)
     per_take = []
     bar = Progress(len(takes), "stream", "take", enabled=progress)
     for take in takes:
         bar.update()
         rows = stream_sparse(take.positions, take.rotations)
-        rot6d = online_predictions(predictor, rows, window, batch_size)[1:]  # stream frames 1.. = feature rows
+        rot6d = online_predictions(online, rows, window, batch_size)[1:]  # stream frames 1.. = feature rows
         per_take.append(_metrics(rot6d, take.features, take.offsets))
     bar.close()
     report = OnlineReport(method=method, noise=NoiseMode(noise).value, window=window, takes=len(takes), offline=offline,
                           online=_mean(per_take))
     try:
-        report.loss = hand_loss(predictor, takes, window, seconds=loss_seconds, batch_size=batch_size)
+        report.loss = hand_loss(online, takes, window, seconds=loss_seconds, batch_size=batch_size)
     except ValueError as err:
         report.notes.append(f"\nno loss test: {err}")
     if latency_frames:

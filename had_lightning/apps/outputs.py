@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .. import __version__
+from ..version import __version__
 from ..geometry import JOINT_NAMES, NUM_JOINTS, matrix_to_axis_angle
 from .bvh_writer import BvhWriter, is_our_bvh
 from .device import TrackingError

@@ -23,8 +23,7 @@ from enum import Enum
 import numpy as np
 import torch
 
-from .device import Calibration, Convention, TrackingError, to_model_world
-from .tracking_io import MIN_QUATERNION_NORM
+from .device import MIN_QUATERNION_NORM, Calibration, Convention, TrackingError, to_model_world
 
 #: Head-to-hand distance of a person (metres): the median over a take lies inside.
 REACH_M: tuple[float, float] = (0.05, 1.5)

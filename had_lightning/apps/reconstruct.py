@@ -2,7 +2,7 @@
 
 The steps are the protocol's (``evaluation.loop``): the 54-d input of every frame but
 the first (it has no velocity), windows of N = ``cfg.data.window`` frames (each window's
-noise seeded as ``MotionModule.predictor`` does; offline, neighbours overlap by
+noise seeded as ``inference.predictor`` does; offline, neighbours overlap by
 ``overlap`` rows and are crossfaded there, ``blend``, so the take has no seam every N
 rows; ``overlap=0`` gives the protocol's back-to-back ``make_windows``), FK of
 the predicted local rotations through the model's skeleton, and the body moved so that
@@ -33,11 +33,13 @@ import numpy as np
 import torch
 
 from ..evaluation.loop import Window, make_windows
-from ..geometry import NUM_JOINTS, axis_angle_to_matrix
+from ..geometry import NUM_JOINTS, axis_angle_to_matrix, forward_kinematics
+from ..geometry.arm_ik import solve_arms
+from ..inference import NoiseMode, check_method, predictor
 from .blend import blended_pieces, check_overlap
 from .device import TrackingError
-from .model import check_method, default_method, load_trained, pose_from_rot6d  # noqa: F401 (re-exported)
-from .online import NoiseMode, causal_window_index, sampler_predictor
+from .model import load_trained, pose_from_rot6d  # noqa: F401 (re-exported)
+from .online import causal_window_index
 from .outputs import Chunk, TakeWriter, check_take_outputs, numeric, open_npz
 from .progress import Progress
 from .tracking_io import TARGET_FPS, Tracking, check_plausible, sparse_from_trackers, trackers_from_motion
@@ -165,18 +167,18 @@ def _pieces(predictor, tracking: Tracking, window: int, batch_size: int, online:
 
 def reconstruct_chunks(module, tracking: Tracking, method: str | None = None, online: bool = False,
                        truth: Truth | None = None, batch_size: int = 64, progress: bool = False,
-                       overlap: int | None = None) -> Iterator[Chunk]:
+                       overlap: int | None = None, arm_ik: bool = False) -> Iterator[Chunk]:
     """The take's poses in consecutive :class:`outputs.Chunk` s (module doc). ``progress``: frames done
     on stderr (``progress.Progress``). ``overlap``: rows neighbouring offline windows share and
     crossfade over (``blend``; None: a quarter of the window); 0 gives the protocol's back-to-back
-    windows, seams and all."""
+    windows, seams and all. ``arm_ik``: each wrist put on its hand tracker (``geometry.arm_ik``)."""
     method = check_method(module, method)
     window = int(module.cfg.data.window)
     check_take(tracking, window)
     overlap = check_overlap(overlap, window)
     offsets = module.offsets.detach().double().cpu()
-    predictor = sampler_predictor(module, method, NoiseMode.fixed) if online else module.predictor(method)
-    pieces = _pieces(predictor, tracking, window, batch_size, online, overlap)
+    predict = predictor(module, method, noise=NoiseMode.fixed if online else NoiseMode.per_window)
+    pieces = _pieces(predict, tracking, window, batch_size, online, overlap)
     total = tracking.num_frames - 1
     with Progress(total, "reconstruct", "frame", enabled=progress) as bar, torch.no_grad():
         for first, rot6d in pieces:
@@ -185,7 +187,8 @@ def reconstruct_chunks(module, tracking: Tracking, method: str | None = None, on
                                     "(a broken checkpoint, or input far outside what it was trained on)")
             frames = slice(first + 1, first + 1 + rot6d.shape[0])  # tracking frames (row r is frame r + 1)
             time, tracker_positions, tracker_rotations = tracking.frames(frames.start, frames.stop)
-            local, root, positions = pose_from_rot6d(rot6d.double().cpu(), offsets, tracker_positions[:, 0])
+            hands = (tracker_positions[:, 1:], tracker_rotations[:, 1:]) if arm_ik else None
+            local, root, positions = pose_from_rot6d(rot6d.double().cpu(), offsets, tracker_positions[:, 0], hands)
             rows = slice(first, first + rot6d.shape[0])
             yield Chunk(time=time, local_rotations=local, root_translation=root, positions=positions,
                         tracker_positions=tracker_positions, tracker_rotations=tracker_rotations,
@@ -195,11 +198,13 @@ def reconstruct_chunks(module, tracking: Tracking, method: str | None = None, on
 
 
 def reconstruct(module, tracking: Tracking, method: str | None = None, online: bool = False,
-                truth: Truth | None = None, batch_size: int = 64, overlap: int | None = None) -> Reconstruction:
-    """Run ``method`` (default: :func:`default_method`) of a trained module over a take, in memory
-    (``overlap``: as :func:`reconstruct_chunks`)."""
+                truth: Truth | None = None, batch_size: int = 64, overlap: int | None = None,
+                arm_ik: bool = False) -> Reconstruction:
+    """Run ``method`` (default: ``inference.default_method``) of a trained module over a take, in memory
+    (``overlap``, ``arm_ik``: as :func:`reconstruct_chunks`)."""
     notes = list(tracking.notes) + check_take(tracking, int(module.cfg.data.window))
-    chunks = list(reconstruct_chunks(module, tracking, method, online, truth, batch_size, overlap=overlap))
+    chunks = list(reconstruct_chunks(module, tracking, method, online, truth, batch_size, overlap=overlap,
+                                     arm_ik=arm_ik))
 
     def cat(name: str) -> torch.Tensor:
         return torch.cat([getattr(c, name) for c in chunks])
@@ -222,9 +227,20 @@ class WrittenTake:
     mpjpe_cm: float | None = None
 
 
+def with_arm_ik(recon: Reconstruction) -> Reconstruction:
+    """``recon`` with each wrist put on its hand tracker (``geometry.arm_ik``; what ``arm_ik=True``
+    gives, without predicting again): only the arm joints' rotations and positions change."""
+    from dataclasses import replace
+
+    hands = (recon.tracker_positions[:, 1:], recon.tracker_rotations[:, 1:])
+    local = solve_arms(recon.local_rotations, recon.offsets, recon.root_translation, *hands)
+    positions = forward_kinematics(local, recon.offsets, recon.root_translation).positions
+    return replace(recon, local_rotations=local, positions=positions)
+
+
 def reconstruct_to_files(module, tracking: Tracking, outputs: list[Path], method: str | None = None,
                          online: bool = False, truth: Truth | None = None, batch_size: int = 64,
-                         progress: bool = False, overlap: int | None = None) -> WrittenTake:
+                         progress: bool = False, overlap: int | None = None, arm_ik: bool = False) -> WrittenTake:
     """Reconstruct and write every output as the chunks come (all or none; see ``outputs.TakeWriter``).
 
     The outputs should have been checked (``outputs.check_take_outputs``) before the input was read."""
@@ -233,7 +249,8 @@ def reconstruct_to_files(module, tracking: Tracking, outputs: list[Path], method
     total_cm, count = 0.0, 0
     with TakeWriter(outputs, frames, module.offsets.detach().double().cpu(), method, tracking.fps,
                     truth is not None) as writer:
-        for chunk in reconstruct_chunks(module, tracking, method, online, truth, batch_size, progress, overlap):
+        for chunk in reconstruct_chunks(module, tracking, method, online, truth, batch_size, progress, overlap,
+                                        arm_ik):
             writer.write(chunk)
             if truth is not None:
                 total_cm += float((chunk.positions - chunk.truth_positions).norm(dim=-1).sum()) * 100.0

@@ -20,8 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from ..geometry import TRACKER_NAMES
+from ..inference import NoiseMode
 from .device import Convention, TrackingError, load_calibration
-from .online import NoiseMode, StreamingReconstructor
+from .online import StreamingReconstructor
 from .progress import Progress
 from .tracking_io import TARGET_FPS, check_plausible, read_tracking
 
@@ -94,7 +95,7 @@ def _held_spans(held: np.ndarray, time: np.ndarray) -> list[HeldSpan]:
 
 def stream_file(module, path: str | Path, method: str | None = None, noise: NoiseMode = NoiseMode.fixed,
                 convention: Convention | str = Convention.amass, calibration: str | Path | None = None,
-                progress: bool = False, backend: str = "eager") -> FileStreamReport:
+                progress: bool = False, backend: str = "eager", arm_ik: bool = False) -> FileStreamReport:
     """Replay ``path`` through a :class:`online.StreamingReconstructor` (module doc)."""
     raw = read_tracking(path)
     if raw.num_frames == 0:
@@ -104,7 +105,8 @@ def stream_file(module, path: str | Path, method: str | None = None, noise: Nois
         raise TrackingError(raw.source, f"frame {bad}: the time stamp is not a number")
     check_plausible(raw.time, raw.positions, raw.quaternions, raw.source)
     fix = load_calibration(calibration) if calibration else None
-    streamer = StreamingReconstructor(module, method, noise, Convention(convention), fix, fps=TARGET_FPS, backend=backend)
+    streamer = StreamingReconstructor(module, method, noise, Convention(convention), fix, fps=TARGET_FPS, backend=backend,
+                                      arm_ik=arm_ik)
     calls = {"n": 0}
     predictor = streamer.predictor
 

@@ -23,7 +23,9 @@ import torch
 
 from ..data.features import tracker_signal
 from ..geometry import TRACKER_NAMES, TRACKERS, forward_kinematics, matrix_to_quaternion, slerp_matrix
-from .device import NUM_TRACKERS, Calibration, Convention, TrackingError, to_model_world, tpose_calibration
+from .device import (MIN_QUATERNION_NORM, NUM_TRACKERS, Calibration, Convention, TrackingError, to_model_world,
+                     tpose_calibration)
+from .plausibility import QuatOrder, check_body
 from .tracking_files import RawTracking, csv_columns, read_tracking, write_tracking  # noqa: F401 (re-exported)
 
 TARGET_FPS = 60.0
@@ -34,8 +36,6 @@ MIN_SOURCE_FPS = 20.0
 RATE_TOLERANCE = 0.05
 #: A quaternion whose norm is off 1 by more than this is renormalised with a note.
 QUATERNION_TOLERANCE = 1e-3
-#: A quaternion shorter than this carries no orientation: the sample counts as lost.
-MIN_QUATERNION_NORM = 1e-6
 #: Plausible ranges: a tracker further than this from the origin (metres) is a unit or
 #: encoding fault, a quaternion longer than this is not a rotation, a time stamp beyond
 #: this (seconds; Unix time is ~1.8e9) is not a time.
@@ -239,8 +239,6 @@ def resample_tracking(time: torch.Tensor, positions: torch.Tensor, rotations: to
 def load_tracking(path: str | Path, convention: Convention = Convention.amass, fill_gaps: bool = False,
                   calibration: Calibration | None = None, tpose_frame: int | None = None) -> Tracking:
     """read_tracking + prepare_tracking + :func:`load_calibration_frame` + the ``plausibility`` checks."""
-    from .plausibility import QuatOrder, check_body
-
     raw = read_tracking(path)
     tracking = load_calibration_frame(prepare_tracking(raw, convention, fill_gaps, calibration), tpose_frame)
     check_body(tracking, raw.positions, raw.quaternions, convention, QuatOrder.xyzw, calibration)

@@ -52,7 +52,7 @@ def merge_training_speedup(bench: dict, result: dict) -> dict:
 def _training_speedup(args: argparse.Namespace) -> int:
     """``bench --training-speedup``: bench.json's training_* keys, with this run's machine."""
     from ..config import Method, load_config
-    from .speedup import training_speedup
+    from .training.ways_of_running import training_speedup
     from .suite import machine
 
     try:
@@ -118,7 +118,7 @@ def _bench(args: argparse.Namespace) -> int:
     result = run_bench(options, command=command)
     print(render(result))
     if out is not None:
-        from .roofline import write_roofline
+        from .sampling.roofline import write_roofline
 
         out.write_text(json.dumps(result, indent=1) + "\n")
         # the shipped bench's figure lives with the README's; an explicit --out keeps its own beside it

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from .profile import MATMUL_OPS
-from .sampling import MODELS
+from .sampling.time_by_op import MATMUL_OPS
+from .tools.subjects import MODELS
 
 NAMES = {"had": "HAD (R=8, 25 % PMR)", "han_sp": "HAN-SP alone (R=8)", "agrol": "AGRoL (5 steps)",
          "agrol_mlp": "AGRoL-MLP", "avatarposer": "AvatarPoser"}
@@ -142,6 +142,10 @@ def render(result: dict) -> str:
             h = k["han_tfp_up"]
             lines += [f"A whole HAN with the new Up (bf16): one call {_f(h['call_speedup'], 2)}x, forward + backward "
                       f"{_f(h['train_speedup'], 2)}x as fast as with the old."]
+    if "arm_ik" in result:
+        a = result["arm_ik"]
+        lines += ["", f"Arm IK (`geometry.solve_arms`, 1 thread): {_f(a['us_per_pose_batch196'], 1)} µs per pose over "
+                  f"196 frames, {_f(a['ms_single_frame'], 2)} ms for a single frame."]
     acc = result.get("bf16_metrics", {})
     if "skipped" in acc:
         lines += ["", f"bf16 against fp32 metrics: skipped ({acc['skipped']})."]

@@ -11,8 +11,10 @@ from pathlib import Path
 import torch
 
 from ..config import Method
-from ..data.datamodule import REPO_ROOT
-from .sampling import HAN_SIZES, MODELS, batch_scaling, han_size_study, offline_costs, size_config, size_entry
+from ..data.config import REPO_ROOT
+from .sampling.cost_scaling import HAN_SIZES, batch_scaling, han_size_study
+from .sampling.offline_cost import offline_costs, size_entry
+from .tools.subjects import MODELS, size_config
 
 
 @dataclass
@@ -48,6 +50,7 @@ class BenchOptions:
     han_sizes: bool = True  # HAD at smaller HANs against AGRoL
     kernels: bool = True
     profile: bool = True  # matmul share of HAD's and AGRoL's time
+    arm_ik: bool = True  # geometry.solve_arms per pose, one thread (~2 s)
     # The trained HAD of the accuracy checks (bf16 effect, operating points): the shipped CMU pair
     # (had_cmu, agrol_cmu: what bench.json measured; 7 val takes, so the accuracy runs are short),
     # on its own data (cache None: the run's own cache_dir; the data loader study reads it too).
@@ -63,7 +66,8 @@ class BenchOptions:
                    training_steps=2, training_rounds=1, training_size="tiny", accuracy=False,
                    throughput_steps=2, throughput_methods=("agrol_mlp",), operating_steps=(2,),
                    operating_extra=(("amr_only", 2),),
-                   online_runs=(), online_steps=(2,), online_backends=("eager", "onnxruntime"), frontier_frames=4)
+                   online_runs=(), online_steps=(2,), online_backends=("eager", "onnxruntime"), frontier_frames=4,
+                   arm_ik=False)
 
 
 def _log(message: str) -> None:
@@ -95,16 +99,18 @@ def run_bench(options: BenchOptions, command: str = "python -m had_lightning ben
 
 
 def _run(options: BenchOptions, command: str) -> dict:
-    from .accuracy import precision_effect
-    from .compiled import compile_gain
-    from .kernels import han_tfp_swap, kernel_swaps, tfp_up_swap
-    from .online import online_latencies
-    from .pair import pair_against_two_calls
-    from .peak import matmul_peaks
-    from .profile import sampler_time_by_op
-    from .operating import operating_points
-    from .throughput import training_throughput
-    from .training import training_cost
+    from .sampling.arm_ik_cost import arm_ik_cost
+    from .sampling.bf16_accuracy import precision_effect
+    from .sampling.compile_payoff import compile_gain
+    from .sampling.kernel_swaps import han_tfp_swap, kernel_swaps, tfp_up_swap
+    from .sampling.online_frontier import run_frontier
+    from .sampling.online_latency import online_latencies
+    from .sampling.operating_points import operating_points
+    from .sampling.time_by_op import sampler_time_by_op
+    from .sampling.vmapped_pair import pair_against_two_calls
+    from .tools.matmul_peak import matmul_peaks
+    from .training.compiled_steps import training_throughput
+    from .training.lightning_overhead import training_cost
 
     started = time.perf_counter()
     fast = options.precision
@@ -181,7 +187,8 @@ def _run(options: BenchOptions, command: str) -> dict:
         result["had_vs_agrol_at"] = {str(r): row["vs_agrol"] for r, row in had_at.items()}
     if options.online_steps:
         _log("online latency frontier (1 thread): runs x R x backends")
-        result["online_frontier"] = online_frontier(options, cfg)
+        result["online_frontier"] = run_frontier(options.online_runs, cfg, options.online_steps, options.online_backends,
+                                                 options.frontier_frames)
     if options.compile:
         _log("torch.compile (cold cache)")
         result["compile"] = compile_gain(cfg, batch, options.rounds, fast)
@@ -190,6 +197,9 @@ def _run(options: BenchOptions, command: str) -> dict:
         result["kernels"] = kernel_swaps(batch, cfg.data.window, cfg.han.latent_dim, options.rounds) | \
             tfp_up_swap(batch, cfg.data.window, cfg.han.latent_dim, options.rounds) | \
             {"han_tfp_up": han_tfp_swap(cfg.han, batch, options.rounds)}
+    if options.arm_ik:
+        _log("arm IK (geometry.solve_arms), 1 thread")
+        result["arm_ik"] = arm_ik_cost(options.rounds)
     if options.accuracy:
         _log("bf16 against fp32 on the checkpoint's val takes")
         result["bf16_metrics"] = precision_effect(options.checkpoint, options.cache, max_sequences=options.accuracy_takes)
@@ -197,21 +207,3 @@ def _run(options: BenchOptions, command: str) -> dict:
         result["bf16_metrics"] = {"skipped": "not asked for (--quick)"}
     result["seconds"] = time.perf_counter() - started
     return result
-
-
-def online_frontier(options: BenchOptions, cfg) -> list[dict]:
-    """The latency frontier of the trained runs in ``options.online_runs`` that exist here
-    (random weights at ``cfg``'s size, named "untrained", when none does: the quick mode)."""
-    from .pareto import latency_frontier
-    from .sampling import build_modules
-
-    modules = {}
-    for run in options.online_runs:
-        ckpt = Path(run) / "checkpoints" / "best.ckpt"
-        if ckpt.exists():
-            from ..training.run import load_module
-
-            modules[Path(run).name] = load_module(ckpt).eval()
-    if not modules:
-        modules = {"untrained": build_modules(cfg)["had"]}
-    return latency_frontier(modules, options.online_steps, options.online_backends, options.frontier_frames)

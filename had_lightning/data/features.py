@@ -6,7 +6,13 @@ from dataclasses import dataclass
 
 import torch
 
-from ..geometry import MOTION_DIM, NUM_JOINTS, TRACKERS, forward_kinematics, matrix_to_rot6d
+from ..geometry import MOTION_DIM, NUM_JOINTS, TRACKERS, forward_kinematics, matrix_to_rot6d, rot6d_to_matrix
+
+# --- The 54-d row's layout (protocol.md "Input"): quantity first, then tracker -----------
+SPARSE_ORIENTATION = slice(0, 18)  # global orientation, 6D, head | left hand | right hand
+SPARSE_ROTATION_VELOCITY = slice(18, 36)  # R(t-1)^T R(t), 6D
+SPARSE_POSITION = slice(36, 45)  # global position, metres
+SPARSE_VELOCITY = slice(45, 54)  # p(t) - p(t-1), metres per frame
 
 
 @dataclass
@@ -63,3 +69,11 @@ def sequence_features(
 
 
 assert MOTION_DIM == NUM_JOINTS * 6
+
+
+def trackers_from_sparse(sparse: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(..., 54) raw (not normalised) rows -> the trackers' positions (..., 3, 3) and global
+    orientations (..., 3, 3, 3), in ``TRACKERS`` order (head, left hand, right hand)."""
+    positions = sparse[..., SPARSE_POSITION].unflatten(-1, (len(TRACKERS), 3))
+    rotations = rot6d_to_matrix(sparse[..., SPARSE_ORIENTATION].unflatten(-1, (len(TRACKERS), 6)))
+    return positions, rotations

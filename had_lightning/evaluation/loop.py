@@ -22,9 +22,12 @@ from typing import Callable, Iterable, Sequence
 
 import torch
 
+from ..data.features import trackers_from_sparse
+from ..geometry.arm_ik import ARM_JOINTS, solve_arms
 from ..geometry.kinematics import forward_kinematics
-from ..geometry.rotations import axis_angle_to_matrix, rot6d_to_matrix
+from ..geometry.rotations import axis_angle_to_matrix, matrix_to_rot6d, rot6d_to_matrix
 from ..geometry.skeleton import MOTION_DIM, NUM_JOINTS, ROT6D_DIM, SPARSE_DIM, Joint
+from ..metrics.arm_chain import arm_chain_errors
 from ..metrics.functional import (
     DEFAULT_FPS,
     METRIC_INFO,
@@ -151,6 +154,27 @@ def head_aligned_positions(
     return align_to_head(body, head_positions)
 
 
+#: The row name of a method scored with the arm IK (``had+ik``).
+IK_SUFFIX = "+ik"
+
+
+def with_arm_ik(rot6d: torch.Tensor, offsets: torch.Tensor, sparse: torch.Tensor) -> torch.Tensor:
+    """(T, 22, 6) predicted 6D -> the same with each wrist on its hand tracker
+    (``geometry.arm_ik``), for the ``+ik`` rows (``eval.arm_ik``); the protocol rows never use it.
+
+    The body is posed as step 3 poses it (head on the tracked head); the trackers are the raw
+    sparse rows (T, 54): hand positions and orientations. Only the arm joints change.
+    """
+    tracker_positions, tracker_rotations = trackers_from_sparse(sparse.to(rot6d))
+    rotations = rot6d_to_matrix(rot6d)  # (T, 22, 3, 3), Gram-Schmidt as step 3
+    body = forward_kinematics(rotations, offsets.to(rot6d)).positions
+    root = tracker_positions[:, 0] - body[:, Joint.head]  # the head-alignment translation
+    solved = solve_arms(rotations, offsets.to(rot6d), root, tracker_positions[:, 1:], tracker_rotations[:, 1:])
+    out = rot6d.clone()  # the other joints keep their 6D bit for bit
+    out[:, ARM_JOINTS] = matrix_to_rot6d(solved[:, ARM_JOINTS])
+    return out
+
+
 # --- 4. Results -----------------------------------------------------------------------
 
 
@@ -262,12 +286,23 @@ def evaluate(
     """
     sequences = check_sequences(sequences)
     predictions = predict_sequences(predictor, sequences, window=window, batch_size=batch_size)
+    return score(predictions, sequences, offsets, fps=fps, method=method, conversion=conversion)
+
+
+def score(predictions: Sequence[torch.Tensor], sequences: Sequence[EvalSequence], offsets: torch.Tensor,
+          fps: float = DEFAULT_FPS, method: str = "model", conversion: Rot6dConversion = Rot6dConversion.gram_schmidt,
+          arm_ik: bool = False) -> EvalResult:
+    """Steps 3-4 of :func:`evaluate` on predictions [(T_i, 132)] of ``sequences`` (checked).
+    ``arm_ik``: each wrist put on its tracker first (:func:`with_arm_ik`)."""
     per_sequence: dict[str, dict[str, float]] = {}
     with torch.no_grad():
         for seq, prediction in zip(sequences, predictions):
             gt_positions = seq.positions  # (T, 22, 3)
             pred_rot6d = prediction.to(gt_positions).unflatten(-1, (NUM_JOINTS, ROT6D_DIM))  # (T, 22, 6)
+            if arm_ik:
+                pred_rot6d = with_arm_ik(pred_rot6d, offsets, seq.sparse)
             gt_rot6d = seq.rot6d.to(gt_positions).unflatten(-1, (NUM_JOINTS, ROT6D_DIM))
             pred_positions = head_aligned_positions(pred_rot6d, offsets, gt_positions[:, Joint.head], conversion)
-            per_sequence[seq.name] = protocol_metrics(pred_positions, gt_positions, pred_rot6d, gt_rot6d, fps=fps)
+            per_sequence[seq.name] = (protocol_metrics(pred_positions, gt_positions, pred_rot6d, gt_rot6d, fps=fps)
+                                      | arm_chain_errors(pred_positions, gt_positions))  # + diagnostics per take
     return EvalResult.from_per_sequence(method, per_sequence)

@@ -121,7 +121,7 @@ class HANConfig:
     # Depth against AGRoL, compared at about equal parameters (issue 13): at the CPU sizes
     # (config.cpu_han: D = 192, M = 2, HMR 96; cpu_agrol: 6 blocks of 256) one HAN has 1.20 M
     # parameters and 0.287 GFLOP per 196-frame window, AGRoL 1.24 M and 0.356 GFLOP: 0.97x the
-    # parameters, 0.80x the FLOPs (bench/flops.count_flops, interp_mlp TFP; time_mlp: 1.13 M).
+    # parameters, 0.80x the FLOPs (bench/tools/flops.count_flops, interp_mlp TFP; time_mlp: 1.13 M).
     ife_blocks: int = 4
     # Not given in the paper: S. Only coarser timelines (N/2, N/4, N/8 = 98, 49, 25 frames
     # at N=196): TFP is there to smooth (Table 2: jitter 8.62 -> 5.88), a scale of 1 would

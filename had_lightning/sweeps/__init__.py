@@ -5,4 +5,11 @@ and workers, ``pruning`` is the Lightning pruning callback, ``paper`` the paper'
 numbers, ``tables``/``claims``/``plots`` what the notebooks and RESULTS.md show, ``report``
 what ``sweep`` prints and draws, ``notebooks`` re-runs the notebooks on ``results/``.
 Nothing is imported here, so ``tables`` stays free of Lightning.
+
+This package owns the sweep files, the Optuna studies and their storages, and the tables
+and claims built from the sweeps' results; a trial is a ``training`` ``fit``/``test``.
+
+It may import ``training`` (``pruning``; lazily in ``objective`` and the others), ``config``,
+``evaluation``, ``metrics`` and ``paths``; never ``apps``, ``bench`` or ``cli``
+(``tests/test_layers.py``).
 """

@@ -1,17 +1,28 @@
 """The directions the paper claims in Sec. 4.5, checked on our numbers.
 
-Each claim is "row A is lower than row B on metric m" (every metric is lower-is-better).
-``holds`` compares our means; ``clear`` says whether the gap, either way, is bigger than
-the two rows' stds added (None when a row has fewer than 2 seeds): a verdict that is not
-clear is "within noise".
+Each claim is "row A is lower than row B on metric m" (every metric is lower-is-better),
+and its verdict is one of three (``evaluation.paired.Verdict``):
+
+* with both rows' per-take values (``per_take.json`` of ``test --out``, one per seed): the
+  paired bootstrap 95 % interval of mean(A - B) over the same takes (and seeds): ``holds``
+  below 0, ``reversed`` above 0, ``unresolved`` across 0;
+* without them, on the rows' means and stds over seeds: ``holds`` / ``reversed`` when the gap
+  is bigger than the two stds added, else ``unresolved``; one seed is always ``unresolved``.
+
+``holds`` (the attribute) is only the direction of our means; ``verdict()`` says which rule
+gave the outcome.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..evaluation.paired import PairedResult, Verdict, common_takes, compare
 from . import paper
 from .tables import PaperTable
+
+#: Fewest shared takes for a paired interval (fewer: the means-and-stds rule).
+MIN_PAIRED_TAKES = 2
 
 
 @dataclass
@@ -20,17 +31,33 @@ class Claim:
     lower: str  # row key expected lower
     higher: str
     metric: str
-    holds: bool | None = None  # None: a row is missing
-    clear: bool | None = None
+    holds: bool | None = None  # our means point the claimed way (None: a row is missing)
+    clear: bool | None = None  # the gap is bigger than the stds added (None: a row has 1 seed)
+    paired: PairedResult | None = None  # the paired interval, where both rows have per-take values
     ours: tuple[float, float] | None = None
     paper: tuple[float, float] | None = None
     labels: tuple[str, str] = ("", "")  # the two rows as the table names them
 
-    def verdict(self) -> str:
+    def outcome(self) -> Verdict | None:
+        """holds / reversed / unresolved (module docstring); None: not measured."""
         if self.holds is None:
+            return None
+        if self.paired is not None:
+            return self.paired.verdict
+        if self.clear:
+            return Verdict.holds if self.holds else Verdict.reversed
+        return Verdict.unresolved
+
+    def verdict(self) -> str:
+        outcome = self.outcome()
+        if outcome is None:
             return "not measured"
-        word = "holds" if self.holds else "does not hold"
-        return word + {True: "", False: " (within noise)", None: " (1 seed)"}[self.clear]
+        if self.paired is not None:
+            p = self.paired
+            basis = f"paired 95 % [{p.low:+.2f}, {p.high:+.2f}], {p.takes} takes, {p.seeds[0]}×{p.seeds[1]} seeds"
+        else:
+            basis = "1 seed" if self.clear is None else "gap against stds"
+        return f"{outcome.value} ({basis})"
 
     def line(self) -> str:
         """``claim, metric: A x vs B y (paper x' vs y'): verdict`` with A the row expected lower."""
@@ -39,6 +66,17 @@ class Claim:
         ours = f"{a} {self.ours[0]:.2f} vs {b} {self.ours[1]:.2f}" if self.ours else f"{a} vs {b}: –"
         theirs = f" (paper {self.paper[0]:.2f} vs {self.paper[1]:.2f})" if self.paper else ""
         return f"{self.text}, {name}: {ours}{theirs}: **{self.verdict()}**"
+
+
+def _paired(a, b, metric: str) -> PairedResult | None:
+    """The paired interval of rows a and b on ``metric`` where both have per-take values."""
+    if not a.per_take or not b.per_take:
+        return None
+    takes = [t for t in common_takes([*a.per_take, *b.per_take])
+             if all(metric in run[t] for run in (*a.per_take, *b.per_take))]
+    if len(takes) < MIN_PAIRED_TAKES:
+        return None
+    return compare(a.per_take, b.per_take, metric, takes)
 
 
 def check(table: PaperTable, claims: list[Claim]) -> list[Claim]:
@@ -57,6 +95,7 @@ def check(table: PaperTable, claims: list[Claim]) -> list[Claim]:
         c.holds = sa.mean < sb.mean
         if sa.std is not None and sb.std is not None:
             c.clear = abs(sb.mean - sa.mean) > (sa.std + sb.std)
+        c.paired = _paired(a, b, c.metric)
     return claims
 
 

@@ -38,7 +38,6 @@ import random
 import subprocess
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import optuna
@@ -46,7 +45,7 @@ from optuna.storages import RDBStorage, RetryHeartbeatStaleTrialCallback
 from optuna.trial import TrialState
 
 from .objective import Objective, checkpoint_stamp, resolve
-from .report import progress_line
+from .report import Progress, progress, progress_line
 from .spec import REPO_ROOT, Direction, PrunerKind, SamplerKind, SweepKind, SweepSpec
 
 SWEEP_RUNS = REPO_ROOT / "runs" / "sweeps"
@@ -193,38 +192,6 @@ def _create_study(spec: SweepSpec, storage, name: str, extra: list[str]) -> optu
     if study.direction.name.lower() != Direction(spec.direction).value:
         raise ValueError(f"study {name} exists with direction {study.direction.name.lower()}")
     return study
-
-
-@dataclass
-class Progress:
-    needed: int  # trials (grid points) the study must finish
-    done: int  # finished for good: COMPLETE, PRUNED, or FAIL with no retry queued
-    running: int
-    waiting: int  # queued retries
-
-    @property
-    def left(self) -> int:
-        return max(self.needed - self.done, 0) + self.waiting
-
-    @property
-    def startable(self) -> int:
-        return max(self.needed - self.done - self.running, 0) + self.waiting
-
-
-def progress(study: optuna.Study, spec: SweepSpec, n_trials: int | None = None) -> Progress:
-    trials = study.get_trials(deepcopy=False)
-    retried = {n for t in trials for n in t.system_attrs.get("retry_history", [])}
-    finished = [t for t in trials if t.state in (TrialState.COMPLETE, TrialState.PRUNED)
-                or (t.state is TrialState.FAIL and t.number not in retried)]
-    running = [t for t in trials if t.state is TrialState.RUNNING]
-    waiting = sum(t.state is TrialState.WAITING for t in trials)
-    needed = n_trials if n_trials is not None else spec.total_trials()
-    if spec.sampler is SamplerKind.grid:
-        needed = min(needed, spec.grid_size())
-        done = len({t.system_attrs.get("grid_id", ("trial", t.number)) for t in finished})
-        live = {t.system_attrs.get("grid_id") for t in running} - {t.system_attrs.get("grid_id") for t in finished}
-        return Progress(needed, done, len(live), waiting)
-    return Progress(needed, len(finished), len(running), waiting)
 
 
 def work(spec: SweepSpec, study: optuna.Study, root: Path, extra: list[str] = (), n_trials: int | None = None,

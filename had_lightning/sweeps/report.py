@@ -1,6 +1,8 @@
 """What a sweep shows while and after it runs: a progress line, per-metric trial attributes,
 and Optuna's own figures.
 
+- :class:`Progress` / :func:`progress`: where a study stands against its spec (``launch``
+  works until nothing is left; it imports them from here, this module imports no ``launch``);
 - :func:`progress_line` after every trial: ``trials done / needed``, how many run
   elsewhere or wait for a retry, and the best trial so far (its value and row);
 - :func:`metric_attrs`: each metric of a trial as a user attribute of its own
@@ -17,14 +19,12 @@ from __future__ import annotations
 import math
 import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 import optuna
 from optuna.trial import TrialState
 
-if TYPE_CHECKING:  # launch imports this module: no cycle at run time
-    from .launch import Progress
-    from .spec import SweepSpec
+from .spec import SamplerKind, SweepSpec
 
 #: File name -> the optuna.visualization.matplotlib function that draws it.
 FIGURES = {"optimization_history.png": "plot_optimization_history",
@@ -40,6 +40,40 @@ def best_so_far(study: optuna.Study) -> optuna.trial.FrozenTrial | None:
         return None
     sign = 1.0 if study.direction is optuna.study.StudyDirection.MINIMIZE else -1.0
     return min(done, key=lambda t: sign * t.value)
+
+
+@dataclass
+class Progress:
+    """Where a study stands against what its spec needs (``launch`` works until ``left`` is 0)."""
+
+    needed: int  # trials (grid points) the study must finish
+    done: int  # finished for good: COMPLETE, PRUNED, or FAIL with no retry queued
+    running: int
+    waiting: int  # queued retries
+
+    @property
+    def left(self) -> int:
+        return max(self.needed - self.done, 0) + self.waiting
+
+    @property
+    def startable(self) -> int:
+        return max(self.needed - self.done - self.running, 0) + self.waiting
+
+
+def progress(study: optuna.Study, spec: SweepSpec, n_trials: int | None = None) -> Progress:
+    trials = study.get_trials(deepcopy=False)
+    retried = {n for t in trials for n in t.system_attrs.get("retry_history", [])}
+    finished = [t for t in trials if t.state in (TrialState.COMPLETE, TrialState.PRUNED)
+                or (t.state is TrialState.FAIL and t.number not in retried)]
+    running = [t for t in trials if t.state is TrialState.RUNNING]
+    waiting = sum(t.state is TrialState.WAITING for t in trials)
+    needed = n_trials if n_trials is not None else spec.total_trials()
+    if spec.sampler is SamplerKind.grid:
+        needed = min(needed, spec.grid_size())
+        done = len({t.system_attrs.get("grid_id", ("trial", t.number)) for t in finished})
+        live = {t.system_attrs.get("grid_id") for t in running} - {t.system_attrs.get("grid_id") for t in finished}
+        return Progress(needed, done, len(live), waiting)
+    return Progress(needed, len(finished), len(running), waiting)
 
 
 def progress_line(study: optuna.Study, spec: SweepSpec, state: Progress) -> str:

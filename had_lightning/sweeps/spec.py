@@ -38,7 +38,7 @@ import yaml
 
 from .paper import METRICS  # the tables' columns (= metrics.METRIC_INFO's, without importing torch)
 
-REPO_ROOT = Path(__file__).resolve().parents[2]  # as data.datamodule's, without importing Lightning
+REPO_ROOT = Path(__file__).resolve().parents[2]  # as data.config's, without importing torch
 SWEEP_DIR = REPO_ROOT / "sweeps"
 #: The grid axis (and trial param) that holds the seed.
 SEED_PARAM = "seed"

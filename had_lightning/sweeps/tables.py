@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
 
+from ..evaluation.per_source import load_per_take
 from . import paper
 from .spec import REPO_ROOT
 
@@ -92,6 +93,8 @@ class Row:
     marks: dict[str, str] = field(default_factory=dict)  # extra columns (✓ marks, PMR %, R, dataset)
     ours: dict[str, Stat | None] = field(default_factory=dict)
     paper: dict[str, float | None] = field(default_factory=dict)
+    # One {take: {metric: value}} per seed, where the runs wrote per_take.json (paired claims)
+    per_take: list[dict[str, dict[str, float]]] = field(default_factory=list, repr=False)
 
     @property
     def n(self) -> int:
@@ -160,6 +163,12 @@ class PaperTable:
         return md, csv_path
 
 
+def _per_take(records: list[dict], split: str) -> list[dict[str, dict[str, float]]]:
+    """Each record's per-take values (its trial folder's ``<split>/per_take.json``); [] unless all have them."""
+    found = [load_per_take(Path(r.get("folder", "")) / split, r["method"]) for r in records]
+    return found if found and all(f is not None for f in found) else []
+
+
 def _stats(records: list[dict], split: str, metrics: Iterable[str]) -> dict[str, Stat | None]:
     values = [r["metrics"][split][r["method"]] for r in records if split in r["metrics"]]
     return {m: Stat.of(v[m] for v in values) for m in metrics}
@@ -192,12 +201,14 @@ def table1(run_dirs: Iterable[str | Path], split_note: str = "") -> PaperTable:
     ``split_note`` (what "ours" was scored on): by default the takes the runs' ``metrics.md``
     name, when they all name the same."""
     by_method: dict[str, list[dict]] = {}
+    per_take: dict[str, list[dict | None]] = {}
     scored_on = set()
     for d in run_dirs:
         path = Path(d) / "metrics.json" if Path(d).is_dir() else Path(d)
         scored_on.add(_scored_on(path))
         for method, values in json.loads(path.read_text()).items():
             by_method.setdefault(method, []).append(values)
+            per_take.setdefault(method, []).append(load_per_take(path.parent, method))
     if not split_note and len(scored_on) == 1:
         split_note = scored_on.pop()
     rows = []
@@ -205,7 +216,9 @@ def table1(run_dirs: Iterable[str | Path], split_note: str = "") -> PaperTable:
     # against; the mean-pose row, ours only: what a model must beat to have learnt anything)
     for key, theirs in [*paper.TABLE1.items(), ("mean pose", {})]:
         ours = {m: Stat.of(v.get(m) for v in by_method.get(key, [])) for m in paper.TABLE1_COLUMNS}
-        rows.append(Row(key, paper.DISPLAY.get(key, key), ours=ours, paper=dict(theirs)))
+        takes = per_take.get(key, [])
+        rows.append(Row(key, paper.DISPLAY.get(key, key), ours=ours, paper=dict(theirs),
+                        per_take=takes if takes and all(t is not None for t in takes) else []))
     notes = ["paper: AMASS protocol 1; ours: " + (split_note or "the bundled CMU data's test split")]
     return PaperTable("table1", "Table 1: comparison with the state of the art", paper.TABLE1_COLUMNS, (), rows, notes)
 
@@ -235,7 +248,7 @@ def table2(records: list[dict], split: str = "test") -> PaperTable:
     for key, p in paper.TABLE2.items():
         marks = {c: ("✓" if c in p["marks"].split() else "") for c in paper.TABLE2_COMPONENTS}
         rows.append(Row(key, p["label"], marks, _stats(groups.get(key, []), split, paper.TABLE2_COLUMNS),
-                        {m: p[m] for m in paper.TABLE2_COLUMNS}))
+                        {m: p[m] for m in paper.TABLE2_COLUMNS}, _per_take(groups.get(key, []), split)))
     return PaperTable("table2", "Table 2: HAN's components and intermediate supervision (IS)",
                       paper.TABLE2_COLUMNS, paper.TABLE2_COMPONENTS, rows, [f"ours: {split} split"])
 
@@ -247,7 +260,7 @@ def table3(records: list[dict], split: str = "test") -> PaperTable:
     for key, p in paper.TABLE3.items():
         marks = {c: ("✓" if c in p["marks"].split() else "") for c in ("PMR", "AMR")}
         rows.append(Row(key, p["label"], marks, _stats(groups.get(key, []), split, paper.TABLE34_COLUMNS),
-                        {m: p[m] for m in paper.TABLE34_COLUMNS}))
+                        {m: p[m] for m in paper.TABLE34_COLUMNS}, _per_take(groups.get(key, []), split)))
     return PaperTable("table3", "Table 3: HAD's two sampling phases", paper.TABLE34_COLUMNS, ("PMR", "AMR"), rows,
                       [f"ours: {split} split; ± is over the sampler's noise seeds on one trained pair"])
 
@@ -272,7 +285,7 @@ def table4(records: list[dict], split: str = "test") -> PaperTable:
         key = f"{share:g}/{steps}" + (f"/{subset}" if subset else "")
         rows.append(Row(key, "HAD" + (f" ({subset})" if subset else ""), {"PMR": f"{share:.0%}", "R": str(steps)},
                         _stats(groups.get((share, steps, subset), []), split, paper.TABLE34_COLUMNS),
-                        dict(theirs.get((share, steps), {}))))
+                        dict(theirs.get((share, steps), {})), _per_take(groups.get((share, steps, subset), []), split)))
     notes = [f"ours: {split} split; ± is over the sampler's noise seeds on one trained pair"]
     for subset in sorted({k[2] for k in groups if k[2]}):
         takes = next(r["takes"] for r in records if subset_of(r) == subset)
@@ -295,7 +308,8 @@ def table5(records: list[dict], split: str = "test") -> PaperTable:
         for fold in folds or []:
             theirs = paper.TABLE5.get((method, paper.AMASS_FOLDS.get(fold, "")), {})
             rows.append(Row(f"{method}/{fold}", paper.DISPLAY[method], {"test on": paper.AMASS_FOLDS.get(fold, fold)},
-                            _stats(groups.get((method, fold), []), split, paper.TABLE5_COLUMNS), dict(theirs)))
+                            _stats(groups.get((method, fold), []), split, paper.TABLE5_COLUMNS), dict(theirs),
+                            _per_take(groups.get((method, fold), []), split)))
         for (m, dataset), theirs in paper.TABLE5.items():
             if m == method and dataset not in {paper.AMASS_FOLDS.get(f) for f in folds}:
                 rows.append(Row(f"{method}/{dataset}", paper.DISPLAY[method], {"test on": dataset + " (AMASS)"},

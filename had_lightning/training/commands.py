@@ -62,7 +62,8 @@ def _cooldown(args: argparse.Namespace) -> int:
 def _run_cooldown(args: argparse.Namespace) -> None:
     """``cooldown``: the fit a step checkpoint of a constant-lr fit becomes when annealed."""
     from ..config import apply_overrides, from_container
-    from .run import fit, read_checkpoint
+    from ..inference.checkpoints import read_checkpoint
+    from .run import fit
     from .schedule import cooldown_for
 
     ckpt = read_checkpoint(args.source)

@@ -1,9 +1,9 @@
 """LightningModules: the HAN pair (HAD), a single HAN, AGRoL, AGRoL-MLP, AvatarPoser.
 
-The networks are plain modules from ``models``; this file adds only losses, the
-optimiser, and ``predictor(name)``: a callable sparse (B, N, 54) -> 6D (B, N, 132)
-that the protocol's evaluation loop drives (the diffusion ones through ``diffusion``'s
-composite sampler).
+The networks are plain modules from ``models`` (built by ``inference.build_networks``); this
+file adds only losses and the optimiser. ``predictor(name)`` and ``method_names()`` hand
+over to ``inference`` (``inference.predictor(module, name)``): a callable sparse (B, N, 54)
+-> 6D (B, N, 132) that the protocol's evaluation loop drives.
 
 Why one run trains the HAN pair: HAD does not retrain anything (Sec. 3.4): it samples
 two independently trained HANs. Training both in one LightningModule, on the same
@@ -17,63 +17,18 @@ costs one data pipeline and gives the validation callback both networks at every
 
 from __future__ import annotations
 
-import zlib
-from dataclasses import replace
-from enum import Enum
 from typing import Callable
 
 import lightning as L
 import torch
-from torch import nn
 
 from ..config import ExperimentConfig, Method, OptimizerKind, to_container
-from ..diffusion import NoiseSchedule, PhasePlan, SamplerConfig, composite_sample
+from ..diffusion import NoiseSchedule, SamplerConfig
 from ..geometry import MOTION_DIM, forward_kinematics, rot6d_to_matrix
-from ..models import AGRoL, AGRoLMLP, AvatarPoser, HAN, HANOutput, HeadKind, upper_body_feature_mask
-from .losses import avatarposer_loss, diffusion_loss, per_joint_l2
-
-Predictor = Callable[[torch.Tensor], torch.Tensor]
-
-#: Network names inside a module, used in metric names (val/han_sp/mpjpe, ...).
-DIFFUSION_METHODS = (Method.had, Method.han_sp, Method.han_ap, Method.agrol)
-
-
-def build_networks(cfg: ExperimentConfig) -> nn.ModuleDict:
-    """The networks one ``fit`` of ``cfg.method`` trains, keyed by name."""
-    frames = cfg.data.window  # the time-mixing convs fix N: the data's window rules
-    han = replace(cfg.han, frames=frames)
-    method = Method(cfg.method)
-    if method is Method.had:
-        return nn.ModuleDict({"han_sp": HAN(replace(han, head=HeadKind.sp)), "han_ap": HAN(replace(han, head=HeadKind.ap))})
-    if method in (Method.han_sp, Method.han_ap):
-        head = HeadKind.sp if method is Method.han_sp else HeadKind.ap
-        return nn.ModuleDict({method.value: HAN(replace(han, head=head))})
-    if method is Method.agrol:
-        return nn.ModuleDict({"agrol": AGRoL(replace(cfg.agrol, frames=frames))})
-    if method is Method.agrol_mlp:
-        return nn.ModuleDict({"agrol_mlp": AGRoLMLP(replace(cfg.agrol, frames=frames))})
-    return nn.ModuleDict({"avatarposer": AvatarPoser(cfg.avatarposer)})
-
-
-def window_generators(sparse: torch.Tensor, seed: int) -> list[torch.Generator]:
-    """One noise generator per window (B, N, 54), seeded by the seed and the window's own
-    input: a window gets the same sample whatever batch, order or process it is in."""
-    windows = sparse.detach().float().cpu().contiguous().numpy()
-    return [torch.Generator().manual_seed(zlib.crc32(w.tobytes(), seed)) for w in windows]
-
-
-class InferencePrecision(str, Enum):
-    """What ``MotionModule.predictor`` runs the networks in."""
-
-    fp32 = "fp32"
-    # bf16 autocast: matmuls in bf16 (AMX); LayerNorm, the residual stream and the sampler in
-    # fp32. A diffusion model's last step (t = 0, whose x0 estimate is the output) runs in
-    # fp32: rounding the output to bf16 adds frame-to-frame noise that jitter, a third
-    # difference x 60³, magnifies (+2.6 % jitter when every step is bf16, none this way).
-    # 1.5-2x faster on batches of windows on this CPU, slower on one window (the casts
-    # outweigh the matmuls); numbers in the README's "Speed" section.
-    bf16 = "bf16"
-    bf16_all = "bf16_all"  # bf16 at every step, the last too: what the fp32 last step buys
+from .. import inference
+from ..inference import Predictor, build_networks
+from ..models import HAN, upper_body_feature_mask
+from ..models.losses import avatarposer_loss, diffusion_loss, per_joint_l2
 
 
 class MotionModule(L.LightningModule):
@@ -105,7 +60,7 @@ class MotionModule(L.LightningModule):
     # ---- training -------------------------------------------------------------------
     @property
     def is_diffusion(self) -> bool:
-        return self.method in DIFFUSION_METHODS
+        return inference.is_diffusion(self)
 
     def _step_and_noise(self, seeds: torch.Tensor, shape: torch.Size) -> tuple[torch.Tensor, torch.Tensor]:
         """Diffusion step t (B,) and noise (B, N, 132), each sample's from its own seed.
@@ -194,85 +149,11 @@ class MotionModule(L.LightningModule):
         scheduler = torch.optim.lr_scheduler.StepLR(optimizer, step_size=o.decay_every, gamma=o.decay_factor)
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "step"}}
 
-    # ---- inference --------------------------------------------------------------------
+    # ---- inference: ``inference`` owns it; these two hand over -------------------------
     def method_names(self, ablations: bool = True) -> list[str]:
-        """Every method this module can be evaluated as: HAD and each network alone, and
-        with ``ablations`` the sampler's PMR-only and AMR-only plans (Table 3)."""
-        if self.method is Method.had:
-            return ["had", "han_sp", "han_ap"] + (["pmr_only", "amr_only"] if ablations else [])
-        return list(self.networks.keys())
+        """``inference.method_names(self, ablations)``: every method this module can be evaluated as."""
+        return inference.method_names(self, ablations)
 
-    def predictor(self, name: str, sampler: SamplerConfig | None = None, seed: int | None = None, *,
-                  precision: InferencePrecision | str = InferencePrecision.fp32, compiled: bool = False) -> Predictor:
-        """sparse (B, N, 54) -> real 6D (B, N, 132) for method ``name`` (see method_names).
-
-        Runs under ``torch.inference_mode``. ``precision=bf16`` runs the networks under bf16
-        autocast, but for a diffusion model's last step (see InferencePrecision); the
-        sampler's posterior math stays fp32. ``compiled`` runs them through ``torch.compile``
-        (compiled once per module and network, and once more per new batch size). Both are
-        opt-in: the default gives the fp32 numbers every table is computed with.
-        """
-        sampler = sampler or self.cfg.sampler
-        seed = self.cfg.eval.seed if seed is None else seed
-        precision = InferencePrecision(precision)
-        bf16 = precision is not InferencePrecision.fp32
-        net = lambda key: _inference_network(self, key, compiled)  # noqa: E731
-        if not self.is_diffusion:
-            regress = net(name)
-
-            def predict_direct(sparse: torch.Tensor) -> torch.Tensor:
-                with torch.inference_mode(), torch.autocast(sparse.device.type, torch.bfloat16, enabled=bf16):
-                    out = regress(sparse.to(self.device)).float()  # (B, N, 132)
-                return out.clone()  # a normal tensor, usable outside inference mode
-
-            return predict_direct
-
-        keys, sampler = self.sampling_plan(name, sampler)
-        last_t = int(self.schedule.respace(sampler.steps).timesteps[0])  # the step that returns its x0
-        last_t = -1 if precision is InferencePrecision.bf16_all else last_t
-        denoisers = {k: _x0_denoiser(net(v), bf16, last_t, self.networks[v]) for k, v in keys.items()}
-
-        def predict(sparse: torch.Tensor) -> torch.Tensor:
-            with torch.inference_mode():
-                sparse = sparse.to(self.device)
-                x0 = composite_sample(denoisers, sparse, self.schedule, sampler, window_generators(sparse, seed),
-                                      motion_dim=MOTION_DIM, upper_mask=self.upper_mask)
-            return x0 * self.std + self.mean  # outside inference mode: a normal tensor
-
-        return predict
-
-    def sampling_plan(self, name: str, sampler: SamplerConfig | None = None) -> tuple[dict[str, str], SamplerConfig]:
-        """What the sampler runs for diffusion method ``name``: {sampler denoiser name:
-        network key} and the sampler settings (HAD's plans use both HANs; a network alone
-        is the single plan, AGRoL with its own 5 test-time steps, protocol.md)."""
-        sampler = sampler or self.cfg.sampler
-        plans = {"had": PhasePlan.had, "pmr_only": PhasePlan.pmr_only, "amr_only": PhasePlan.amr_only}
-        if name in plans:
-            return {"ap": "han_ap", "sp": "han_sp"}, replace(sampler, phases=plans[name])
-        steps = 5 if name == "agrol" else sampler.steps
-        return {name: name}, replace(sampler, phases=PhasePlan.single, steps=steps)
-
-
-def _x0_denoiser(net: Callable, bf16: bool = False, last_t: int = 0, last_net: Callable | None = None):
-    """A network as the sampler's denoiser: its x0 estimate (HAN's final) in fp32. With
-    ``bf16``, under bf16 autocast at every step but the one at ``last_t`` (InferencePrecision),
-    which runs ``last_net`` (the eager network when ``net`` is compiled: one fp32 step does
-    not pay for a second compile)."""
-    def call(x_t, t, cond):
-        last = bf16 and int(t[0]) == last_t
-        with torch.autocast(x_t.device.type, torch.bfloat16, enabled=bf16 and not last):
-            out = (last_net if last and last_net is not None else net)(x_t, t, cond)
-        out = out.final if isinstance(out, HANOutput) else out
-        return out.float()
-    return call
-
-
-def _inference_network(module: MotionModule, name: str, compiled: bool) -> Callable:
-    """``module.networks[name]``, or its ``torch.compile``d twin, made once per module."""
-    net = module.networks[name]
-    if not compiled:
-        return net
-    cache = module.__dict__.setdefault("_compiled_networks", {})  # a plain dict: not registered as submodules
-    if name not in cache:
-        cache[name] = torch.compile(net, dynamic=False)
-    return cache[name]
+    def predictor(self, name: str, sampler: SamplerConfig | None = None, seed: int | None = None, **options) -> Predictor:
+        """``inference.predictor(self, name, sampler, seed, **options)``: sparse (B, N, 54) -> real 6D (B, N, 132)."""
+        return inference.predictor(self, name, sampler, seed, **options)

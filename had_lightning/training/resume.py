@@ -28,9 +28,8 @@ from lightning.pytorch.loggers import CSVLogger
 from lightning.pytorch.loggers.csv_logs import ExperimentWriter
 from torch.utils.data import DataLoader, Sampler
 
-from ..data.datamodule import MotionDataModule
-
-LAST = "last.ckpt"
+from ..inference.checkpoints import LAST
+from .datamodule import MotionDataModule
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,6 @@ from __future__ import annotations
 import json
 import os
 import sys
-import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -35,13 +34,16 @@ from ..data.cache import load_manifest, prepare
 from ..data.dataset import MotionCache, Normalizer
 from ..data.splits import load_split
 from ..evaluation import EvalResult, MeanPosePredictor, evaluate, evaluate_ground_truth, render_table
+from ..evaluation.loop import IK_SUFFIX, predict_sequences, score
+from ..evaluation.per_source import source_tables, write_source_records
 from .callbacks import ProtocolValidation, TakeProgress, TrainingCurve
 from .finite import FiniteGuard, NonFiniteError, check_finite_metrics, nonfinite_count
-from .scored import ScoredOn, weights_stamp
+from .scored import ScoredOn, check_same_table, weights_stamp
 from .module import MotionModule
 from .budget import BudgetCheckpoints
 from .branch import check_branch
 from .schedule import WarmupStableDecay
+from ..inference.checkpoints import first_line, read_checkpoint
 from .resume import LAST, HistoryCSVLogger, ResumableDataModule, ResumeCheckpoint, ResumePoint, trim_history
 
 #: What a finished ``fit`` leaves beside its checkpoints (cleared when a run starts afresh).
@@ -130,7 +132,7 @@ def _resume_point(cfg: ExperimentConfig, run_dir: Path) -> ResumePoint | None:
     try:
         return ResumePoint.read(last)
     except Exception as err:  # noqa: BLE001 - any unreadable file is the same fault for the user
-        raise ConfigError(f"{last} is unreadable ({_first_line(err)}); delete it to train from the start") from None
+        raise ConfigError(f"{last} is unreadable ({first_line(err)}); delete it to train from the start") from None
 
 
 def _clear_fresh_run(run_dir: Path) -> None:
@@ -268,70 +270,25 @@ def validation_table(module: MotionModule, cache: MotionCache, sequences, cfg: E
 def _score(module: MotionModule, sequences, offsets, cfg: ExperimentConfig, methods=None,
            progress: bool = False) -> list[EvalResult]:
     module.eval()
-    results = []
+    results, with_ik = [], []
     with torch.inference_mode():
         for name in methods or module.method_names():
             bar = TakeProgress(sequences, cfg.data.window, f"test {name}", enabled=progress)
             try:
-                results.append(evaluate(bar.wrap(module.predictor(name)), sequences, offsets, window=cfg.data.window,
-                                        batch_size=cfg.eval.batch_windows, method=name))
+                predictions = predict_sequences(bar.wrap(module.predictor(name)), sequences, window=cfg.data.window,
+                                                batch_size=cfg.eval.batch_windows)
             finally:
                 bar.close()
+            results.append(score(predictions, sequences, offsets, method=name))
+            if cfg.eval.arm_ik:  # the same predictions, each wrist on its tracker: rows of their own
+                with_ik.append(score(predictions, sequences, offsets, method=f"{name}{IK_SUFFIX}", arm_ik=True))
+        results += with_ik
         results.append(evaluate(MeanPosePredictor(module.mean.double()), sequences, offsets, window=cfg.data.window,
                                 batch_size=cfg.eval.batch_windows, method="mean pose"))
     return results
 
 
 # ---- checkpoints ---------------------------------------------------------------------
-
-def _first_line(err: BaseException) -> str:
-    text = str(err).strip()
-    return text.splitlines()[0] if text else type(err).__name__
-
-
-def _unreadable(checkpoint: Path, err: BaseException) -> str:
-    """Why torch could not read ``checkpoint``, in words."""
-    with open(checkpoint, "rb") as f:
-        head = f.read(64)
-    objects = "Weights only load failed" in str(err)
-    if head.startswith(b"PK"):  # torch's zip format
-        if not zipfile.is_zipfile(checkpoint):
-            return f"truncated or damaged ({checkpoint.stat().st_size} bytes; its zip archive has no end)"
-        if not objects:
-            return f"a damaged archive ({_first_line(err)})"
-    elif not head.startswith(b"\x80"):  # not a pickle either
-        try:
-            head.decode("utf-8")
-            return "it is a text file, not a PyTorch checkpoint"
-        except UnicodeDecodeError:
-            return f"not a PyTorch checkpoint (it starts with {head[:8]!r})"
-    if objects:
-        return "it holds Python objects beyond tensors and plain containers: not a had_lightning checkpoint"
-    return f"not a PyTorch checkpoint ({_first_line(err)})"
-
-
-def read_checkpoint(checkpoint: str | Path) -> dict:
-    """A Lightning checkpoint file of ours as a dict, or one ConfigError line saying what it is."""
-    checkpoint = Path(checkpoint)
-    if not checkpoint.exists():
-        raise FileNotFoundError(f"no checkpoint at {checkpoint}")
-    if checkpoint.is_dir():
-        raise ConfigError(f"checkpoint {checkpoint} is a folder (pass its .ckpt file, or --run FOLDER)")
-    if checkpoint.stat().st_size == 0:
-        raise ConfigError(f"checkpoint {checkpoint} is empty (0 bytes)")
-    try:
-        ckpt = torch.load(str(checkpoint), map_location="cpu", weights_only=True)
-    except Exception as err:  # noqa: BLE001 - torch raises many types for a bad file
-        raise ConfigError(f"checkpoint {checkpoint} is unreadable: {_unreadable(checkpoint, err)}") from None
-    if not isinstance(ckpt, dict) or not isinstance(ckpt.get("state_dict"), dict):
-        raise ConfigError(f"checkpoint {checkpoint} is not a Lightning checkpoint (no state_dict)")
-    hparams = ckpt.get("hyper_parameters")
-    if not isinstance(hparams, dict) or not isinstance(hparams.get("config"), dict):
-        what = "no hyper-parameters" if not hparams else f"hyper-parameters without a had_lightning config " \
-                                                         f"(keys: {', '.join(sorted(map(str, hparams))[:6])})"
-        raise ConfigError(f"checkpoint {checkpoint} has {what}: it was not written by `had_lightning fit`")
-    return ckpt
-
 
 def load_module(checkpoint: str | Path) -> MotionModule:
     """A trained module from a checkpoint, or one clear error line (ConfigError)."""
@@ -344,18 +301,8 @@ def load_module(checkpoint: str | Path) -> MotionModule:
     try:
         module.load_state_dict(ckpt["state_dict"])
     except (RuntimeError, KeyError) as err:
-        raise ConfigError(f"checkpoint {checkpoint} does not match this code's networks: {_first_line(err)}") from None
+        raise ConfigError(f"checkpoint {checkpoint} does not match this code's networks: {first_line(err)}") from None
     return module
-
-
-def find_checkpoint(run_dir: str | Path) -> Path:
-    if not Path(run_dir).is_dir():
-        raise FileNotFoundError(f"no run folder {run_dir}")
-    ckpts = Path(run_dir) / "checkpoints"
-    for name in ("best.ckpt", LAST):
-        if (ckpts / name).exists():
-            return ckpts / name
-    raise FileNotFoundError(f"no best.ckpt or last.ckpt under {ckpts}")
 
 
 # ---- test ----------------------------------------------------------------------------
@@ -429,33 +376,27 @@ def test(checkpoint: str | Path, cache_dir: str | None = None, split: str = "tes
     if not sequences:
         raise ValueError(f"{cache.root} has no {split!r} takes")
     if out is not None:  # what the table will be of, checked against what the folder holds
-        rows = [*(methods or module.method_names()), "mean pose", "GT"]
+        names = methods or module.method_names()
+        rows = [*names, *([f"{n}{IK_SUFFIX}" for n in names] if cfg.eval.arm_ik else []), "mean pose", "GT"]
         scored = ScoredOn(weights_stamp(module.state_dict()), portable(str(cache.root)), split,
                           [s.name for s in sequences], rows, to_container(cfg)["sampler"], cfg.eval.seed)
         if not force:
-            _check_same_table(out, scored, own)
+            check_same_table(out, scored, own)
     results = _score(module, sequences, cache.offsets, cfg, methods, progress=progress)
     gt = evaluate_ground_truth(sequences)
+    sources = {e["take"]: e["source"] for e in cache.manifest["takes"] if e.get("source")}
     table = render_table(results, gt)
+    per_source = source_tables(results, gt, sources)  # "" when every take has one source
+    table = f"{table}\n\n{per_source}" if per_source else table
     metrics = {r.method: r.mean for r in results + [gt]}
     check_finite_metrics(metrics, f"test of {checkpoint} on {split}")
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         (out / "metrics.json").write_text(json.dumps(metrics, indent=1, allow_nan=False))
+        write_source_records(out, results + [gt], sources)  # metrics_by_source.json, per_take.json
         scored.write(out)
         # The cache as a portable path (relative to the project, or ${mocap:}/...), like config.yaml.
         (out / "metrics.md").write_text(f"{len(sequences)} {split} takes of {portable(str(cache.root))}\n\n{table}\n")
     print(f"{len(sequences)} {split} takes of {cache.root}\n\n{table}")
     return metrics
 
-
-def _check_same_table(out: Path, scored: ScoredOn, own: dict) -> None:
-    """One ConfigError line when ``out`` holds a table of something other than ``scored``."""
-    try:
-        previous = ScoredOn.read(out, own["sampler"], own["eval"]["seed"])
-    except ValueError as err:
-        raise ConfigError(f"--out {out}: {err}; pass --force to replace it") from None
-    differences = previous.differences(scored) if previous is not None else []
-    if differences:
-        raise ConfigError(f"--out {out} holds a table of something else: this one is of {'; '.join(differences)} "
-                          "(pass --force to replace it, or pick another --out)")

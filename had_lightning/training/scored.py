@@ -22,6 +22,8 @@ from pathlib import Path
 
 import torch
 
+from ..config import ConfigError
+
 SIDECAR = "scored_on.json"
 _HEADER = re.compile(r"^(\d+) (\S+) takes of (.+)$")
 
@@ -102,3 +104,15 @@ class ScoredOn:
 
 def _count(takes: list[str] | int) -> int:
     return takes if isinstance(takes, int) else len(takes)
+
+
+def check_same_table(out: Path, scored: ScoredOn, own: dict) -> None:
+    """One ConfigError line when ``out`` holds a table of something other than ``scored``."""
+    try:
+        previous = ScoredOn.read(out, own["sampler"], own["eval"]["seed"])
+    except ValueError as err:
+        raise ConfigError(f"--out {out}: {err}; pass --force to replace it") from None
+    differences = previous.differences(scored) if previous is not None else []
+    if differences:
+        raise ConfigError(f"--out {out} holds a table of something else: this one is of {'; '.join(differences)} "
+                          "(pass --force to replace it, or pick another --out)")

@@ -21,7 +21,8 @@ import torch
 from omegaconf import OmegaConf
 
 from ..config import PATH_KEYS, ConfigError, from_container, portable, to_container
-from .run import find_checkpoint, read_checkpoint, with_eval_overrides
+from ..inference.checkpoints import find_checkpoint, read_checkpoint
+from .run import with_eval_overrides
 
 CMU_CREDIT = ("The data used in this project was obtained from mocap.cs.cmu.edu. "
               "The database was created with funding from NSF EIA-0196217.")

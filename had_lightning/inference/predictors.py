@@ -1,0 +1,78 @@
+"""The one path from tracking windows to poses: ``predictor(model, name)``, sparse (B, N, 54)
+-> real 6D (B, N, 132).
+
+Evaluation (``training``'s validation and ``test``), the apps (``reconstruct``, ``stream``,
+the API) and ``bench`` all call :func:`predictor`; what differs between them is its options:
+the sampler settings, the seed, the noise (:class:`plan.NoiseMode`), the precision
+(:class:`denoisers.InferencePrecision`) and the backend (:class:`backends.Backend`).
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import torch
+
+from ..diffusion import SamplerConfig, composite_sample
+from ..geometry import MOTION_DIM
+from .backends import Backend, resolve, sampler_denoisers
+from .denoisers import InferencePrecision, inference_network
+from .networks import Model, is_diffusion
+from .plan import NoiseMode, noise_generators, with_steps
+
+Predictor = Callable[[torch.Tensor], torch.Tensor]
+
+
+def predictor(model: Model, name: str, sampler: SamplerConfig | None = None, seed: int | None = None, *,
+              noise: NoiseMode | str = NoiseMode.per_window,
+              precision: InferencePrecision | str = InferencePrecision.fp32,
+              backend: Backend | str = Backend.eager) -> Predictor:
+    """sparse (B, N, 54) -> real 6D (B, N, 132) for method ``name`` (``networks.method_names``).
+
+    Runs under ``torch.inference_mode`` and returns a normal tensor. ``sampler`` (default:
+    the run's) and ``seed`` (default: ``cfg.eval.seed``) set the diffusion sampling, ``noise``
+    how the windows of a batch draw their noise (per window: the protocol's). ``precision=bf16``
+    runs the networks under bf16 autocast, but for a diffusion model's last step (see
+    InferencePrecision); the sampler's posterior math stays fp32. ``backend``: what runs the
+    networks (``compiled``: ``torch.compile``, once per model and network and once more per
+    new batch size; ``onnxruntime``: the diffusion networks only, fp32; a regressor then runs
+    eager). The defaults give the fp32 numbers every table is computed with.
+    """
+    sampler = sampler or model.cfg.sampler
+    seed = model.cfg.eval.seed if seed is None else seed
+    backend = resolve(backend)
+    if not is_diffusion(model):
+        bf16 = InferencePrecision(precision) is not InferencePrecision.fp32
+        regress = inference_network(model, name, backend is Backend.compiled)
+
+        def predict_direct(sparse: torch.Tensor) -> torch.Tensor:
+            with torch.inference_mode(), torch.autocast(sparse.device.type, torch.bfloat16, enabled=bf16):
+                out = regress(sparse.to(model.device)).float()  # (B, N, 132)
+            return out.clone()  # a normal tensor, usable outside inference mode
+
+        return predict_direct
+
+    denoisers, sampler = sampler_denoisers(model, name, sampler, backend=backend, precision=precision)
+
+    def predict(sparse: torch.Tensor) -> torch.Tensor:
+        with torch.inference_mode():
+            sparse = sparse.to(model.device)
+            x0 = composite_sample(denoisers, sparse, model.schedule, sampler, noise_generators(noise, sparse, seed),
+                                  motion_dim=MOTION_DIM, upper_mask=model.upper_mask)  # (B, N, 132) normalised
+        return x0 * model.std + model.mean  # outside inference mode: a normal tensor
+
+    return predict
+
+
+def batch_predictor(model: Model, method: str, steps: int | None, backend: Backend | str = Backend.eager,
+                    precision: InferencePrecision | str = InferencePrecision.fp32) -> Predictor:
+    """:func:`predictor` sampled with R = ``steps`` (None: the run's; AGRoL keeps its own 5),
+    each window with its own noise as in evaluation."""
+    return predictor(model, method, with_steps(model, steps), backend=backend, precision=precision)
+
+
+def frame_predictor(model: Model, method: str, steps: int | None, backend: Backend | str = Backend.eager
+                    ) -> Callable[[torch.Tensor], torch.Tensor]:
+    """window (N, 54), newest frame last -> the newest frame's pose (132,) in real 6D (fp32)."""
+    predict = batch_predictor(model, method, steps, backend)
+    return lambda window: predict(window[None])[0, -1]
