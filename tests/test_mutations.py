@@ -124,7 +124,10 @@ def test_tracker_stream_rows_against_velocities_from_the_raw_samples(prepared_ca
     """Frame by frame through TrackerStream, a real take's trackers with the left hand lost for
     10 frames; every row against positions, velocities and rotation velocities computed here
     with numpy from the raw samples (held while lost, zero velocity on the frame it returns)."""
-    from had_lightning.apps.online import POSITION, ROTATION_VELOCITY, VELOCITY, TrackerStream
+    from had_lightning.apps.online import TrackerStream
+    from had_lightning.data.features import SPARSE_POSITION as POSITION
+    from had_lightning.data.features import SPARSE_ROTATION_VELOCITY as ROTATION_VELOCITY
+    from had_lightning.data.features import SPARSE_VELOCITY as VELOCITY
     from had_lightning.data.dataset import MotionCache
     from had_lightning.geometry import rot6d_to_matrix
 

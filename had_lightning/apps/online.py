@@ -37,17 +37,14 @@ from dataclasses import dataclass, replace
 import numpy as np
 import torch
 
+from ..data.features import SPARSE_ROTATION_VELOCITY, SPARSE_VELOCITY
 from ..geometry import TRACKERS, Joint, rest_positions
 from ..inference import Backend, NoiseMode, Predictor, default_method, predictor, resolve
 from .device import MIN_QUATERNION_NORM, NUM_TRACKERS, Calibration, Convention, standing_rotation, to_model_world
 from .model import pose_from_rot6d
 from .tracking_io import MAX_POSITION_M, MAX_QUATERNION_NORM, hold_last_valid, sparse_from_trackers
 
-# --- The 54-d row's layout (protocol.md "Input": quantity first, then tracker) ----------
-ORIENTATION = slice(0, 18)
-ROTATION_VELOCITY = slice(18, 36)
-POSITION = slice(36, 45)
-VELOCITY = slice(45, 54)
+# The 54-d row layout: data.features, SPARSE_* slices.
 IDENTITY_6D = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0)  # first two columns of the identity
 
 
@@ -126,8 +123,8 @@ class TrackerStream:
         previous_rot = rot if self.last_rot is None else self.last_rot
         row = sparse_from_trackers(torch.stack([previous_pos, pos]), torch.stack([previous_rot, rot]))[0]  # (54,)
         for k in torch.nonzero(restart).flatten().tolist():
-            row[ROTATION_VELOCITY.start + 6 * k : ROTATION_VELOCITY.start + 6 * k + 6] = torch.tensor(IDENTITY_6D)
-            row[VELOCITY.start + 3 * k : VELOCITY.start + 3 * k + 3] = 0.0
+            row[SPARSE_ROTATION_VELOCITY.start + 6 * k : SPARSE_ROTATION_VELOCITY.start + 6 * k + 6] = torch.tensor(IDENTITY_6D)
+            row[SPARSE_VELOCITY.start + 3 * k : SPARSE_VELOCITY.start + 3 * k + 3] = 0.0
         self.last_pos, self.last_rot = pos, rot
         self.held = ~valid
         return row, ~valid

@@ -19,7 +19,6 @@ takes the interval is wide, which is the point: such claims come out ``unresolve
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from enum import Enum
@@ -46,12 +45,6 @@ class PairedResult:
     takes: int  # T, the takes both methods were scored on
     seeds: tuple[int, int]  # (S_a, S_b)
     verdict: Verdict
-
-    def line(self, unit: str = "") -> str:
-        """``-0.61 cm [-0.80, -0.43] over 294 takes, 1×1 seeds: holds``."""
-        u = f" {unit}" if unit else ""
-        return (f"{self.difference:+.2f}{u} [{self.low:+.2f}, {self.high:+.2f}] over {self.takes} takes, "
-                f"{self.seeds[0]}×{self.seeds[1]} seeds: {self.verdict.value}")
 
     def as_dict(self) -> dict:
         return asdict(self) | {"seeds": list(self.seeds), "verdict": self.verdict.value}
@@ -137,7 +130,3 @@ def by_source(takes: Sequence[str], sources: Mapping[str, str] | None = None) ->
         groups.setdefault(source_of(take, sources), []).append(take)
     return groups
 
-
-def mean_over(per_take: PerTake, takes: Sequence[str], keys: Sequence[str]) -> dict[str, float]:
-    """The plain mean over ``takes`` of each metric in ``keys`` (the protocol's mean over takes)."""
-    return {k: math.fsum(per_take[t][k] for t in takes) / len(takes) for k in keys}

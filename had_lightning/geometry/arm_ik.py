@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import torch
 
+from .rotations import axis_angle_to_matrix
 from .skeleton import PARENTS, Joint
 
 #: (collar, shoulder, elbow, wrist) of each arm, left then right (the trackers' order).
@@ -45,13 +46,8 @@ def _angle(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
 
 
 def rotation_about(axis: torch.Tensor, angle: torch.Tensor) -> torch.Tensor:
-    """(..., 3) unit axis, (...) angle -> (..., 3, 3) (Rodrigues)."""
-    x, y, z = axis.unbind(-1)
-    zero = torch.zeros_like(x)
-    k = torch.stack([zero, -z, y, z, zero, -x, -y, x, zero], dim=-1).unflatten(-1, (3, 3))
-    s, c = torch.sin(angle)[..., None, None], torch.cos(angle)[..., None, None]
-    eye = torch.eye(3, dtype=axis.dtype, device=axis.device).expand_as(k)
-    return eye + s * k + (1 - c) * (k @ k)
+    """(..., 3) unit axis, (...) angle -> (..., 3, 3)."""
+    return axis_angle_to_matrix(axis * angle[..., None])
 
 
 def _perpendicular(v: torch.Tensor) -> torch.Tensor:
