@@ -10,6 +10,7 @@ import importlib
 import sys
 from pathlib import Path
 
+from . import provenance
 from .version import __version__
 
 
@@ -220,7 +221,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: The extra (pyproject.toml [project.optional-dependencies]) that installs each optional
+#: package: a command that needs one it lacks says which to install.
+EXTRA_OF = {"lightning": "train", "torchmetrics": "train", "matplotlib": "render", "imageio_ffmpeg": "render",
+            "optuna": "sweeps", "pandas": "sweeps", "sqlalchemy": "sweeps", "onnx": "export",
+            "onnxruntime": "export", "onnxscript": "export", "wandb": "wandb", "tensorboard": "tensorboard"}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    provenance.set_command(argv)  # what results files record as their command
     args = parser.parse_args(argv)
-    return int(args.func(args) or 0)
+    try:
+        return int(args.func(args) or 0)
+    except ModuleNotFoundError as err:
+        extra = EXTRA_OF.get((err.name or "").split(".")[0])
+        if extra is None:
+            raise
+        print(f"error: `{argv[0] if argv else ''}` needs the {extra!r} extra: pip install 'had_lightning[{extra}]' "
+              f"(no module named {err.name!r})", file=sys.stderr)
+        return 2

@@ -22,14 +22,14 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from .data.config import REPO_ROOT, DataConfig
+from .data.config import REPO_ROOT, RESOURCE_ROOT, DataConfig
 from .paths import MOCAP_MARK, PATH_KEYS, PROJECT_FOLDERS, absolute, localize, map_paths, mocap_root, portable  # noqa: F401
 from .diffusion import SamplerConfig, ScheduleConfig
 from .models import AGRoLConfig, AvatarPoserConfig, HANConfig
 from .data.units import UNIT_CHOICES
 from .models.losses import DiffusionLoss
 
-EXPERIMENT_DIR = REPO_ROOT / "configs" / "experiment"
+EXPERIMENT_DIR = RESOURCE_ROOT / "configs" / "experiment"
 
 
 class Method(str, Enum):
@@ -282,6 +282,7 @@ def validate(cfg: ExperimentConfig) -> ExperimentConfig:
         ("trainer.log_every_n_steps", cfg.trainer.log_every_n_steps >= 1, f"{cfg.trainer.log_every_n_steps} (need >= 1)"),
         ("trainer.num_nodes", cfg.trainer.num_nodes >= 1, f"{cfg.trainer.num_nodes} (need >= 1)"),
     ]
+    checks += [(f"data.augment.{name}", False, why) for name, why in d.augment.check()]
     for key, ok, why in checks:
         if not ok:
             raise ConfigError(f"config error at '{key}': {why}")

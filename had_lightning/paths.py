@@ -1,7 +1,9 @@
 """Where a config's paths point, in memory and as runs store them.
 
 In memory every path is absolute. A relative path in a config file or override is relative
-to the project root (``REPO_ROOT``), wherever the command runs from (``absolute``). A run
+to the project root (``REPO_ROOT``), wherever the command runs from (``absolute``); one to a
+shipped file the project does not hold (an installed wheel's ``configs/...``) is the
+package's copy (``roots``). A run
 stores its paths portably (``portable``): under the project, relative to it; under the
 motion-capture root, as ``${mocap:}/...`` (an OmegaConf resolver: ``$HAD_MOCAP_ROOT``, by
 default ``../shared/data/mocap`` beside the project). Reading a stored config resolves them
@@ -15,7 +17,8 @@ import os
 
 from omegaconf import OmegaConf
 
-from .data.config import REPO_ROOT, default_mocap_root
+from .data.config import default_mocap_root
+from .roots import REPO_ROOT, RESOURCE_ROOT, SHIPPED_FOLDERS
 
 #: The config keys that hold paths (a str, an optional str or a list of str).
 PATH_KEYS = ("run_dir", "data.sources", "data.cache_dir", "data.split", "data.smplh_model", "data.mappings",
@@ -40,17 +43,26 @@ def _under(path: str, root: str) -> str | None:
 
 
 def absolute(path: str) -> str:
-    """A path as the config holds it in memory: relative ones are relative to the project root."""
-    return os.path.normpath(os.path.join(str(REPO_ROOT), os.path.expanduser(path)))
+    """A path as the config holds it in memory: relative ones are relative to the project root,
+    except a shipped file (``configs/...``, ``pretrained/...``) the project does not hold,
+    which is the package's own copy (``roots.RESOURCE_ROOT``; the same folder in a checkout)."""
+    path = os.path.expanduser(path)
+    here = os.path.normpath(os.path.join(str(REPO_ROOT), path))
+    if not os.path.isabs(path) and not os.path.exists(here) and path.split("/", 1)[0] in SHIPPED_FOLDERS:
+        shipped = os.path.normpath(os.path.join(str(RESOURCE_ROOT), path))
+        if os.path.exists(shipped):
+            return shipped
+    return here
 
 
 def portable(path: str) -> str:
-    """The stored form of ``path``: ``${mocap:}/...``, relative to the project, or absolute."""
+    """The stored form of ``path``: ``${mocap:}/...``, relative to the project (or to the
+    package's shipped files, which ``absolute`` finds again), or absolute."""
     if path.startswith(MOCAP_MARK):
         return path
     path = absolute(path)
     for root, form in ((mocap_root(), lambda rel: MOCAP_MARK + ("" if rel == "." else "/" + rel)),
-                       (str(REPO_ROOT), lambda rel: rel)):
+                       (str(REPO_ROOT), lambda rel: rel), (str(RESOURCE_ROOT), lambda rel: rel)):
         rel = _under(path, root)
         if rel is not None:
             return form(rel)
@@ -87,7 +99,7 @@ def localize(path: str) -> str:
     if not os.path.exists(path):
         for i, part in enumerate(parts):
             if part in PROJECT_FOLDERS:
-                return os.path.join(str(REPO_ROOT), *parts[i:])
+                return absolute("/".join(parts[i:]))
     return path
 
 

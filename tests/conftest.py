@@ -258,6 +258,8 @@ SLOW: dict[str, str] = {
     "test_apps_online.py::test_stream_command_reports_online_offline_loss_and_latency": "24 s",
     "test_apps_demo.py::test_demo_writes_every_output_and_they_open": "21 s",
     "test_streamed_input.py::test_the_input_stage_memory_does_not_grow_with_the_take": "43 s",
+    # packaging: the wheel built, installed into a fresh venv (pip, the CPU torch), run there
+    "test_wheel.py": "~6 min",
 }
 
 

@@ -23,9 +23,9 @@ ROOT = Path(__file__).resolve().parents[1] / PACKAGE
 #: API facade over ``apps.api``).
 FLOORS: dict[str, int] = {
     # 0: plain building blocks, no knowledge of the task's data or networks.
-    "version": 0, "threads": 0, "stops": 0, "geometry": 0, "metrics": 0, "diffusion": 0,
+    "version": 0, "roots": 0, "threads": 0, "stops": 0, "geometry": 0, "metrics": 0, "diffusion": 0,
     # 1: data, the plain networks (and their losses), the protocol's evaluation loop, paths.
-    "data": 1, "models": 1, "evaluation": 1, "paths": 1,
+    "data": 1, "models": 1, "evaluation": 1, "paths": 1, "provenance": 1,
     # 2: the one composed experiment config.
     "config": 2,
     # 3: Lightning-free inference: checkpoint files -> networks -> sampling plan -> denoisers
@@ -47,6 +47,8 @@ FORBIDDEN: dict[str, tuple[str, ...]] = {
     "config": ("lightning", "pytorch_lightning"),
     "models": ("lightning", "pytorch_lightning"),
     "diffusion": (f"{PACKAGE}.models", f"{PACKAGE}.data", "lightning"),
+    # What a user runs needs no Lightning: the wheel's inference install has none (issue 25).
+    "apps": ("lightning", "pytorch_lightning", f"{PACKAGE}.training"),
 }
 
 #: Packages whose ``__init__`` docstring says what they own and what they may import.

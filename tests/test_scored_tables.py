@@ -64,6 +64,15 @@ def test_the_shipped_table_is_not_replaced_by_one_of_another_cache(shipped_copy,
     scored = json.loads((shipped_copy / "scored_on.json").read_text())
     assert scored["rows"] == ["han_sp", "mean pose", "GT"] and len(scored["takes"]) == 1
     assert list(json.loads((shipped_copy / "metrics.json").read_text())) == scored["rows"]  # readers see no new key
+    # ... and how it was made: the command, the commit, the checkpoint's step, the plan, the split's hashes
+    record = scored["record"]
+    assert record["command"].startswith("python -m had_lightning test --run ") and "--force" in record["command"]
+    assert record["commit"] is None or len(record["commit"]) == 40
+    assert record["checkpoint"]["step"] == 1024 and record["checkpoint"]["checkpoint"].endswith("best.ckpt")
+    assert record["plans"]["han_sp"]["step_plan"] == ["single"] * 8
+    split = record["split"]
+    assert split["run_split_file"] == "configs/data/splits/bundled.yaml" and len(split["run_split_file_sha1"]) == 40
+    assert len(split["sides_sha1"]) == 40
 
 
 def test_the_same_table_again_is_written_and_others_are_refused(shipped_copy, one_take, tmp_path, capsys):

@@ -355,7 +355,7 @@ def test_test_on_a_folder_of_new_takes_alone_uses_the_runs_skeleton(prepared_cac
     from had_lightning.data.cache import prepare
     from had_lightning.data.splits import SplitSpec
     from had_lightning.evaluation import evaluate
-    from had_lightning.training.run import load_module, run_cache
+    from had_lightning.inference import load_model, run_cache
 
     takes = {"martial/04": "cmu/bvh/daz/martial/04", "indian/13": "cmu/bvh/daz/indian/13"}
     source = tmp_path / "mine"
@@ -372,7 +372,7 @@ def test_test_on_a_folder_of_new_takes_alone_uses_the_runs_skeleton(prepared_cac
     got = json.loads((tmp_path / "out" / "metrics.json").read_text())["had"]
 
     # The same takes scored inside the bundled cache with the run's skeleton.
-    module = load_module(ckpt).eval()
+    module = load_model(ckpt)
     bundled = run_cache(module, prepared_cache)
     sequences = [bundled.features(e) for e in bundled.manifest["takes"] if e["take"] in takes.values()]
     assert len(sequences) == 2

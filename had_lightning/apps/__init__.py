@@ -13,8 +13,8 @@ The imports run one way, top to bottom: ``api`` and ``commands`` -> ``reconstruc
 ``online`` (never ``reconstruct``) -> ``model``, ``outputs``, ``tracking_io`` ->
 ``plausibility`` -> ``device``.
 
-It may import ``inference``, ``training`` (only ``model.load_trained`` and the ``stream``
-command's cache, lazily: nothing here imports Lightning at import time), ``config``, ``data``,
-``evaluation``, ``geometry``, ``metrics``, ``stops`` and ``version``; never ``bench`` or
-``sweeps`` (``tests/test_layers.py``).
+It may import ``inference`` (models load through ``inference.load_model``), ``config``,
+``data``, ``evaluation``, ``geometry``, ``metrics``, ``roots``, ``stops`` and ``version``;
+never ``training`` or Lightning (so the wheel runs it without them), ``bench`` or ``sweeps``
+(``tests/test_layers.py``).
 """

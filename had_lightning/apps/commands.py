@@ -297,7 +297,7 @@ def _stream(args: argparse.Namespace) -> int:
         else:
             if args.arm_ik:
                 raise ValueError("--arm-ik: give --input (a split's online accuracy is the network's own)")
-            from ..training.run import run_cache
+            from ..inference.model import run_cache
             from .online_eval import online_report
 
             # the run's own skeleton and normalisation, never the folder's (any folder can be scored)

@@ -15,11 +15,9 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..data.config import default_mocap_root
-from ..inference.checkpoints import PRETRAINED_DIR
+from ..data.config import RESOURCE_ROOT, default_mocap_root
 
-REPO = PRETRAINED_DIR.parent
-EXAMPLE_CSV = REPO / "examples" / "tracking_salsa.csv"
+EXAMPLE_CSV = RESOURCE_ROOT / "examples" / "tracking_salsa.csv"
 #: The example's take under the mocap root, and the part of it the example holds
 #: (``examples/make_tracking_example.py``).
 DEMO_TAKE = Path("cmu") / "bvh" / "daz" / "salsa" / "05.bvh"
@@ -29,6 +27,14 @@ DEFAULT_OUT = Path("runs") / "demo"
 STEM = "salsa05"
 VIDEO_STRIDE = 2  # 30 fps video of the 60 fps take
 VIDEO_DPI = 60  # small frames: the video is the slow part of the minute
+
+
+def _shown(path: Path) -> str:
+    """``path`` as a command line shows it: relative to the working directory when under it."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
 
 
 @dataclass
@@ -95,10 +101,10 @@ def next_steps(result: DemoResult, run: str) -> list[str]:
     """The commands to try next, on the files just written."""
     npz = next(p for p in result.files if p.suffix == ".npz")
     return [
-        f"python -m had_lightning reconstruct --run {run} --input {EXAMPLE_CSV.relative_to(REPO)} --output my.bvh"
+        f"python -m had_lightning reconstruct --run {run} --input {_shown(EXAMPLE_CSV)} --output my.bvh"
         "   # your own tracking file (README: The tracking file)",
         f"python -m had_lightning render --reconstruction {npz} --output again.gif   # redraw what was written",
-        f"python -m had_lightning stream --run had_online --input {EXAMPLE_CSV.relative_to(REPO)}"
+        f"python -m had_lightning stream --run had_online --input {_shown(EXAMPLE_CSV)}"
         "   # the same take as a live feed",
         f"python -m had_lightning test --run {run}   # the protocol's numbers on the test split (minutes)",
         "make fit   # train your own (the bundled data, CPU)",

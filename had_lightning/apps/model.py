@@ -17,18 +17,19 @@ from ..inference.checkpoints import PRETRAINED_DIR, find_checkpoint, resolve_run
 
 
 def load_trained(run: str | Path | None = None, ckpt: str | Path | None = None, steps: int | None = None):
-    """The trained MotionModule of a run folder (best.ckpt, else last.ckpt) or a checkpoint, in eval mode.
+    """The trained model (``inference.TrainedModel``) of a run folder (best.ckpt, else last.ckpt)
+    or a checkpoint, in eval mode.
 
     ``steps``: sample with R = steps instead of the run's ``sampler.steps`` (fewer is faster;
     AGRoL keeps its own 5). Everything here reads the sampler from ``module.cfg``.
     """
     from dataclasses import replace
 
-    from ..training.run import load_module
+    from ..inference.model import load_model
 
     if steps is not None and steps < 1:
         raise ValueError(f"--steps must be at least 1, got {steps}")
-    module = load_module(Path(ckpt) if ckpt else find_checkpoint(resolve_run(run)))
+    module = load_model(Path(ckpt) if ckpt else find_checkpoint(resolve_run(run)))
     if steps is not None:
         module.cfg.sampler = replace(module.cfg.sampler, steps=steps)
     return module.eval()

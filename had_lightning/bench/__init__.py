@@ -19,6 +19,6 @@ table); it owns no predictor: everything it times is ``inference``'s (``predicto
 ``batch_predictor``, ``frame_predictor``, ``Backend``) or ``training``'s ``MotionModule``.
 
 It may import ``inference``, ``training``, ``config``, ``data``, ``models``, ``diffusion``,
-``evaluation``, ``geometry``, ``threads`` and ``apps``; never ``sweeps``, ``cli``
+``evaluation``, ``geometry``, ``threads``, ``roots`` and ``apps``; never ``sweeps``, ``cli``
 (``tests/test_layers.py``).
 """

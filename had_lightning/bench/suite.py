@@ -11,7 +11,7 @@ from pathlib import Path
 import torch
 
 from ..config import Method
-from ..data.config import REPO_ROOT
+from ..roots import RESOURCE_ROOT
 from .sampling.cost_scaling import HAN_SIZES, batch_scaling, han_size_study
 from .sampling.offline_cost import offline_costs, size_entry
 from .tools.subjects import MODELS, size_config
@@ -40,9 +40,9 @@ class BenchOptions:
     operating_steps: tuple[int, ...] = (8, 5, 4)
     # ... and these (method of the pair, R): the AMR-only sampler at AGRoL's 5 calls (RESULTS.md session 6)
     operating_extra: tuple[tuple[str, int], ...] = (("amr_only", 5),)
-    agrol_checkpoint: str = str(REPO_ROOT / "pretrained" / "agrol_cmu" / "checkpoints" / "best.ckpt")
+    agrol_checkpoint: str = str(RESOURCE_ROOT / "pretrained" / "agrol_cmu" / "checkpoints" / "best.ckpt")
     # Online latency frontier: these trained runs x online_steps x online_backends, 1 thread.
-    online_runs: tuple[str, ...] = (str(REPO_ROOT / "pretrained" / "had_cmu"), str(REPO_ROOT / "pretrained" / "had_online"))
+    online_runs: tuple[str, ...] = (str(RESOURCE_ROOT / "pretrained" / "had_cmu"), str(RESOURCE_ROOT / "pretrained" / "had_online"))
     online_steps: tuple[int, ...] = (8, 6, 5, 4, 2)  # 6: the shipped had_online's R
     online_backends: tuple[str, ...] = ("eager", "compiled", "onnxruntime")
     frontier_frames: int = 60
@@ -54,7 +54,7 @@ class BenchOptions:
     # The trained HAD of the accuracy checks (bf16 effect, operating points): the shipped CMU pair
     # (had_cmu, agrol_cmu: what bench.json measured; 7 val takes, so the accuracy runs are short),
     # on its own data (cache None: the run's own cache_dir; the data loader study reads it too).
-    checkpoint: str = str(REPO_ROOT / "pretrained" / "had_cmu" / "checkpoints" / "best.ckpt")
+    checkpoint: str = str(RESOURCE_ROOT / "pretrained" / "had_cmu" / "checkpoints" / "best.ckpt")
     cache: str | None = None
     accuracy: bool = True
     accuracy_takes: int = 0  # 0: every val take

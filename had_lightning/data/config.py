@@ -1,7 +1,8 @@
-"""The data's config (sources, cache, split, window) and where the repository and the bundled data are.
+"""The data's config (sources, cache, split, window) and where the project, its shipped files and the bundled data are.
 
 ``training.datamodule.MotionDataModule`` (Lightning) reads it; everything below Lightning
 (``config``, ``paths``, ``inference``) imports it from here.
+The project's and the shipped files' roots are ``roots.REPO_ROOT`` / ``roots.RESOURCE_ROOT``.
 """
 
 from __future__ import annotations
@@ -10,9 +11,9 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .dataset import SkeletonPolicy
-
-REPO_ROOT = Path(__file__).resolve().parents[2]
+from ..roots import REPO_ROOT, RESOURCE_ROOT  # noqa: F401 (the roots everything below Lightning reads from here)
+from .augment import AugmentConfig
+from .dataset import ShortTakes, SkeletonPolicy
 
 
 def default_mocap_root() -> str:
@@ -32,7 +33,7 @@ class DataConfig:
     # Where the converted cache lives; one folder per dataset/split.
     cache_dir: str = str(REPO_ROOT / "cache" / "cmu_bandai2")
     # Split file (configs/data/splits/*.yaml); bundled.yaml is the CMU-only one.
-    split: str = str(REPO_ROOT / "configs" / "data" / "splits" / "cmu_bandai2.yaml")
+    split: str = str(RESOURCE_ROOT / "configs" / "data" / "splits" / "cmu_bandai2.yaml")
     # SMPL-H model file (.npz) whose rest joints AMASS takes are posed with.
     smplh_model: str | None = None
     # Override every file's frame rate (None: trust the header).
@@ -49,5 +50,13 @@ class DataConfig:
     # Crops per training epoch (an "epoch" is this many random windows).
     samples_per_epoch: int = 4096
     num_workers: int = 0
+    # A training take shorter than the window: pad (used whole, its first frame held) or
+    # drop (the protocol's training; 40 % of bandai2's clips are under 196 frames).
+    short_takes: ShortTakes = ShortTakes.pad
+    # Give each source (cmu, bandai2, ...) an equal share of the training crops (False: in
+    # proportion to its frames; bandai2 is ~89 % of the default data's).
+    balance_sources: bool = False
+    # Training-crop augmentation (data/augment.py); all off by default.
+    augment: AugmentConfig = field(default_factory=AugmentConfig)
     # Prepare the cache on setup when it is missing.
     auto_prepare: bool = True

@@ -4,11 +4,15 @@ This package owns the path from a checkpoint to poses, one implementation of eac
 
 * ``checkpoints``: which file a run folder runs (``find_checkpoint``), a checkpoint file read
   and checked (``read_checkpoint``), the runs shipped under ``pretrained/`` (``resolve_run``);
-  the module class itself is Lightning's, so ``training.run.load_module`` builds it;
+* ``model``: a checkpoint as a model to run (``load_model`` -> ``TrainedModel``: the
+  networks and buffers, no Lightning; ``training.run.load_module`` builds the Lightning
+  module from the same helpers when a checkpoint is to be trained), and a prepared folder
+  opened with a model's own skeleton and normalisation (``run_cache``);
 * ``networks``: which networks a method has (``build_networks``, ``DIFFUSION_METHODS``), the
   methods a model can run as (``method_names``, ``default_method``, ``check_method``), and
   :class:`networks.Model`, what inference reads off a model (``training.MotionModule`` is one);
-* ``plan``: the sampling plan of a method (``sampling_plan``: denoisers and settings) and its
+* ``plan``: the sampling plan of a method (``sampling_plan``: denoisers and settings;
+  ``plan_record``: the same as a results file records it) and its
   noise (``NoiseMode``, ``window_generators``, ``fixed_generators``);
 * ``denoisers``: a network as the sampler's x0 denoiser in PyTorch (``InferencePrecision``,
   fp32 or bf16, eager or ``torch.compile``d once per model);
@@ -18,7 +22,7 @@ This package owns the path from a checkpoint to poses, one implementation of eac
 * ``onnx_export``: the networks and the unrolled sampler as ONNX files, and the step recipe.
 
 It may import ``config``, ``data``, ``diffusion``, ``geometry`` and ``models`` (and anything on
-their floors: ``version``, ``threads``, ``metrics``, ``evaluation``, ``paths``), torch,
+their floors: ``version``, ``roots``, ``threads``, ``metrics``, ``evaluation``, ``paths``), torch,
 and ONNX Runtime / onnxscript lazily; never ``lightning``, ``training``, ``apps``, ``bench``
 or ``sweeps`` (``tests/test_layers.py`` holds the floors).
 """
@@ -26,12 +30,13 @@ or ``sweeps`` (``tests/test_layers.py`` holds the floors).
 from .backends import Backend, OrtDenoiser, ort_denoisers, resolve, sampler_denoisers
 from .denoisers import Denoiser, InferencePrecision, inference_network, torch_denoisers, x0_denoiser
 from .networks import DIFFUSION_METHODS, Model, build_networks, check_method, default_method, is_diffusion, method_names
-from .plan import NoiseMode, fixed_generators, noise_generators, sampling_plan, window_generators, with_steps
+from .plan import NoiseMode, fixed_generators, noise_generators, plan_record, sampling_plan, window_generators, with_steps
 from .predictors import Predictor, batch_predictor, frame_predictor, predictor
+from .model import TrainedModel, load_model, run_cache
 
 __all__ = [
-    "DIFFUSION_METHODS", "Backend", "Denoiser", "InferencePrecision", "Model", "NoiseMode", "OrtDenoiser", "Predictor",
+    "DIFFUSION_METHODS", "Backend", "TrainedModel", "load_model", "run_cache", "Denoiser", "InferencePrecision", "Model", "NoiseMode", "OrtDenoiser", "Predictor",
     "batch_predictor", "build_networks", "check_method", "default_method", "fixed_generators", "frame_predictor",
-    "inference_network", "is_diffusion", "method_names", "noise_generators", "ort_denoisers", "predictor", "resolve",
+    "inference_network", "is_diffusion", "method_names", "noise_generators", "ort_denoisers", "plan_record", "predictor", "resolve",
     "sampler_denoisers", "sampling_plan", "torch_denoisers", "window_generators", "with_steps", "x0_denoiser",
 ]

@@ -3,8 +3,8 @@ and the runs shipped under ``pretrained/``.
 
 A run folder holds ``checkpoints/best.ckpt`` (HAD's val MPJPE) and ``checkpoints/last.ckpt``
 (for resuming); a checkpoint is Lightning's dict, read with ``weights_only`` (tensors and
-plain containers only). Turning one into a model needs the module class, so that is
-``training.run.load_module``; everything here is plain ``torch.load`` and file checks.
+plain containers only). ``model.load_model`` turns one into a model to run; everything here
+is plain ``torch.load`` and file checks.
 """
 
 from __future__ import annotations
@@ -15,13 +15,13 @@ from pathlib import Path
 import torch
 
 from ..config import ConfigError
-from ..data.config import REPO_ROOT
+from ..data.config import RESOURCE_ROOT
 
 BEST = "best.ckpt"  # the best validation so far (HAD's val MPJPE)
 LAST = "last.ckpt"  # the newest, for resuming
 
-#: ``load_pretrained("had_default")`` looks here (the repository's ``pretrained/``).
-PRETRAINED_DIR = REPO_ROOT / "pretrained"
+#: ``load_pretrained("had_default")`` looks here (the checkout's ``pretrained/``, or the wheel's copy).
+PRETRAINED_DIR = RESOURCE_ROOT / "pretrained"
 
 
 def shipped_runs() -> list[str]:

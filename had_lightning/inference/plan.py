@@ -13,8 +13,8 @@ from enum import Enum
 
 import torch
 
-from ..diffusion import PhasePlan, SamplerConfig
-from .networks import Model
+from ..diffusion import PhasePlan, SamplerConfig, step_plan
+from .networks import Model, is_diffusion
 
 #: HAD's sampling plans by method name (Table 3's ablations: PMR or AMR alone).
 HAD_PLANS = {"had": PhasePlan.had, "pmr_only": PhasePlan.pmr_only, "amr_only": PhasePlan.amr_only}
@@ -31,6 +31,18 @@ def sampling_plan(model: Model, name: str, sampler: SamplerConfig | None = None)
         return {"ap": "han_ap", "sp": "han_sp"}, replace(sampler, phases=HAD_PLANS[name])
     steps = AGROL_STEPS if name == "agrol" else sampler.steps
     return {name: name}, replace(sampler, phases=PhasePlan.single, steps=steps)
+
+
+def plan_record(model: Model, name: str) -> dict:
+    """What method ``name`` runs, as a results file records it: the denoisers, the phases,
+    R, the sampler kind and each step in order (e.g. pmr, pmr, ap, sp, ...); a regression
+    network is one forward pass."""
+    if not is_diffusion(model):
+        return {"network": name, "sampled": False}
+    denoisers, sampler = sampling_plan(model, name)
+    return {"denoisers": denoisers, "phases": PhasePlan(sampler.phases).value, "steps": sampler.steps,
+            "pmr_share": sampler.pmr_share, "kind": str(getattr(sampler.kind, "value", sampler.kind)),
+            "eta": sampler.eta, "step_plan": [s.value for s in step_plan(sampler)]}
 
 
 def with_steps(model: Model, steps: int | None) -> SamplerConfig:

@@ -3,24 +3,11 @@
 ``protocol_metrics`` scores one sequence; ``ProtocolMetrics`` accumulates many, and
 the per-metric classes one each. Units: MPJRE deg; MPJPE, Hand/Upper/Lower/Root PE cm;
 MPJVE cm/s; Jitter, Upper/Lower Jitter and GT Jitter 10^2 m/s^3.
+
+The torchmetrics classes (``classes``) are imported on first use, so scoring with the
+functions (what inference and the apps do) needs no torchmetrics.
 """
 
-from .classes import (
-    MPJPE,
-    MPJRE,
-    MPJVE,
-    GeodesicRotationError,
-    HandPE,
-    Jitter,
-    LowerJitter,
-    LowerPE,
-    PositionError,
-    ProtocolMetrics,
-    RootPE,
-    SequenceMeanMetric,
-    UpperJitter,
-    UpperPE,
-)
 from .functional import (
     ALL_JOINTS,
     METRIC_INFO,
@@ -53,3 +40,15 @@ from .functional import (
 METRIC_DISPLAY_NAMES: dict[str, str] = {key: info.name for key, info in METRIC_INFO.items()}
 #: Units by key ("deg", "cm", "cm/s", "10² m/s³").
 METRIC_UNITS: dict[str, str] = {key: info.unit for key, info in METRIC_INFO.items()}
+
+#: The torchmetrics accumulators (``classes``), imported on first use.
+_CLASSES = ("MPJPE", "MPJRE", "MPJVE", "GeodesicRotationError", "HandPE", "Jitter", "LowerJitter", "LowerPE",
+            "PositionError", "ProtocolMetrics", "RootPE", "SequenceMeanMetric", "UpperJitter", "UpperPE")
+
+
+def __getattr__(name: str):
+    if name in _CLASSES:
+        from . import classes
+
+        return getattr(classes, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

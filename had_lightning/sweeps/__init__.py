@@ -10,6 +10,7 @@ This package owns the sweep files, the Optuna studies and their storages, and th
 and claims built from the sweeps' results; a trial is a ``training`` ``fit``/``test``.
 
 It may import ``training`` (``pruning``; lazily in ``objective`` and the others), ``config``,
-``evaluation``, ``metrics`` and ``paths``; never ``apps``, ``bench`` or ``cli``
+``evaluation``, ``metrics``, ``paths``, ``roots`` (where the project and the shipped files are)
+and ``provenance`` (what results files record); never ``apps``, ``bench`` or ``cli``
 (``tests/test_layers.py``).
 """

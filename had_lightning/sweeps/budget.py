@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Iterable
 
 from . import paper
-from .spec import REPO_ROOT
+from ..roots import REPO_ROOT
 from .tables import Stat
 
 #: Where ``budget --out results/budget`` writes the committed records the notebook shows.

@@ -17,6 +17,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from .. import provenance
 from ..evaluation.paired import DEFAULT_REPLICATES, PairedResult, by_source, common_takes, compare
 from ..evaluation.per_source import read_per_take
 from ..metrics.arm_chain import ARM_CHAIN_INFO
@@ -100,7 +101,8 @@ def _compare(args: argparse.Namespace) -> int:
     print(render(a, b, rows))
     if args.out:
         record = [{"metric": m, "source": s, "a": ma, "b": mb, **r.as_dict()} for m, s, ma, mb, r in rows]
-        Path(args.out).write_text(json.dumps({"a": a.label, "b": b.label, "rows": record}, indent=1))
+        made = provenance.record(a_folders=list(args.a), b_folders=list(args.against), replicates=args.replicates)
+        Path(args.out).write_text(json.dumps({"a": a.label, "b": b.label, "rows": record, "record": made}, indent=1))
     return 0
 
 

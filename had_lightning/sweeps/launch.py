@@ -46,7 +46,8 @@ from optuna.trial import TrialState
 
 from .objective import Objective, checkpoint_stamp, resolve
 from .report import Progress, progress, progress_line
-from .spec import REPO_ROOT, Direction, PrunerKind, SamplerKind, SweepKind, SweepSpec
+from ..roots import REPO_ROOT
+from .spec import Direction, PrunerKind, SamplerKind, SweepKind, SweepSpec
 
 SWEEP_RUNS = REPO_ROOT / "runs" / "sweeps"
 #: Seconds between heartbeats of a running trial; a trial is stale after 2 of them.

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from .budget import RESULTS_CSV as BUDGET_CSV
-from .spec import REPO_ROOT
+from ..roots import REPO_ROOT
 
 NOTEBOOK_DIR = REPO_ROOT / "notebooks"
 #: The variables that point a notebook elsewhere (the tests' tiny studies): cleared here.

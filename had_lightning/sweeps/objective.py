@@ -256,7 +256,7 @@ def best_validation(run_dir: Path, method: str) -> dict[str, float]:
 
 def resolve(path: str | Path) -> Path:
     """A sweep file's relative path is relative to the repository (as the defaults are)."""
-    from .spec import REPO_ROOT
+    from ..roots import REPO_ROOT
 
     path = Path(path)
     return path if path.is_absolute() or path.exists() else REPO_ROOT / path

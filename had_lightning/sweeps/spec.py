@@ -36,10 +36,10 @@ from typing import Any
 
 import yaml
 
+from ..roots import RESOURCE_ROOT
 from .paper import METRICS  # the tables' columns (= metrics.METRIC_INFO's, without importing torch)
 
-REPO_ROOT = Path(__file__).resolve().parents[2]  # as data.config's, without importing torch
-SWEEP_DIR = REPO_ROOT / "sweeps"
+SWEEP_DIR = RESOURCE_ROOT / "sweeps"
 #: The grid axis (and trial param) that holds the seed.
 SEED_PARAM = "seed"
 #: The grid axis of named override sets that labels a trial's table row.

@@ -23,7 +23,7 @@ from typing import Any, Iterable
 
 from ..evaluation.per_source import load_per_take
 from . import paper
-from .spec import REPO_ROOT
+from ..roots import REPO_ROOT, RESOURCE_ROOT
 
 #: The sweeps that fill each table (their default studies and run folders are named after them).
 TABLE_SWEEPS = {"table2": ["table2_components"], "table3": ["table3_phases"],
@@ -234,7 +234,7 @@ def shipped_on_default_data() -> list[Path]:
 
     default = load_config().data
     runs = []
-    for metrics in sorted((REPO_ROOT / "pretrained").glob("*/metrics.json")):
+    for metrics in sorted((RESOURCE_ROOT / "pretrained").glob("*/metrics.json")):
         data = yaml.safe_load((metrics.parent / "config.yaml").read_text())["data"]
         if data["split"] == portable(default.split) and data["window"] == default.window:
             runs.append(metrics.parent)

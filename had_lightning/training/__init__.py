@@ -7,6 +7,6 @@ its ``predictor``/``method_names`` handing over to ``inference``), the data modu
 ``scored``, ``budget``, ``schedule``), shipping a run (``ship``) and their commands.
 
 It may import ``inference`` (every prediction goes through it), ``config``, ``data``,
-``models``, ``evaluation``, ``diffusion``, ``geometry``, ``metrics``, ``paths``, ``threads``,
-``stops`` and Lightning; never ``apps``, ``bench`` or ``sweeps`` (``tests/test_layers.py``).
+``models``, ``evaluation``, ``diffusion``, ``geometry``, ``metrics``, ``paths``, ``provenance``,
+``threads``, ``stops`` and Lightning; never ``apps``, ``bench`` or ``sweeps`` (``tests/test_layers.py``).
 """

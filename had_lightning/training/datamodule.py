@@ -7,6 +7,7 @@ from pathlib import Path
 import lightning as L
 from torch.utils.data import DataLoader, DistributedSampler
 
+from ..data.augment import Augmenter
 from ..data.cache import ReaderOptions, prepare
 from ..data.config import DataConfig
 from ..data.dataset import CropDataset, MotionCache, SequenceDataset
@@ -36,8 +37,13 @@ class MotionDataModule(L.LightningDataModule):
         if self.cache is None:
             self.cache = MotionCache(self.config.cache_dir, self.config.skeleton)
         if stage in (None, "fit") and self.train_set is None:
+            c = self.config
+            augment = Augmenter(c.augment) if c.augment.enabled else None
             self.train_set = CropDataset(
-                self.cache.split_features("train"), self.config.window, self.config.samples_per_epoch, self.seed
+                self.cache.split_features("train"), c.window, c.samples_per_epoch, self.seed,
+                sources=self.cache.split_sources("train"), balance_sources=c.balance_sources,
+                augment=augment, offsets=self.cache.training_offsets("train") if augment else None,
+                short_takes=c.short_takes,
             )
 
     def train_dataloader(self) -> DataLoader:

@@ -120,12 +120,15 @@ class MotionModule(L.LightningModule):
         k = min(self.cfg.avatarposer.train_frames, batch["sparse"].shape[1])
         pred = net(batch["sparse"], last=k)  # (B, K, 132): the crop's newest K frames
         motion, gt_positions = batch["motion"][:, -k:], batch["positions"][:, -k:]
-        return {name: avatarposer_loss(pred, motion, self._positions(pred, gt_positions), gt_positions)}
+        # An augmented crop (data.augment.scale) brings its own body: (B, 22, 3).
+        offsets = batch["offsets"][:, None] if "offsets" in batch else self.offsets
+        return {name: avatarposer_loss(pred, motion, self._positions(pred, gt_positions, offsets), gt_positions)}
 
-    def _positions(self, rot6d: torch.Tensor, gt_positions: torch.Tensor) -> torch.Tensor:
-        """FK of predicted 6D (B, N, 132) through the skeleton, root placed at the true root."""
+    def _positions(self, rot6d: torch.Tensor, gt_positions: torch.Tensor, offsets: torch.Tensor) -> torch.Tensor:
+        """FK of predicted 6D (B, N, 132) through ``offsets`` (22, 3) or (B, 1, 22, 3), root
+        placed at the true root."""
         rot = rot6d_to_matrix(rot6d.float().unflatten(-1, (-1, 6)))
-        return forward_kinematics(rot, self.offsets, gt_positions[..., 0, :].float()).positions
+        return forward_kinematics(rot, offsets.float(), gt_positions[..., 0, :].float()).positions
 
     def on_train_epoch_start(self) -> None:
         # Crops are drawn from (seed, epoch, index): tell the dataset which epoch this is.

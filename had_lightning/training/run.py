@@ -30,8 +30,9 @@ from lightning.pytorch.callbacks import ModelCheckpoint
 
 from ..config import (ConfigError, ExperimentConfig, LoggerKind, apply_overrides, from_container, portable,
                       to_container, to_yaml, validate)
+from .. import inference, provenance
 from ..data.cache import load_manifest, prepare
-from ..data.dataset import MotionCache, Normalizer
+from ..data.dataset import MotionCache
 from ..data.splits import load_split
 from ..evaluation import EvalResult, MeanPosePredictor, evaluate, evaluate_ground_truth, render_table
 from ..evaluation.loop import IK_SUFFIX, predict_sequences, score
@@ -44,6 +45,7 @@ from .budget import BudgetCheckpoints
 from .branch import check_branch
 from .schedule import WarmupStableDecay
 from ..inference.checkpoints import first_line, read_checkpoint
+from ..inference.model import checkpoint_config, load_weights, loaded_from, run_cache
 from .resume import LAST, HistoryCSVLogger, ResumableDataModule, ResumeCheckpoint, ResumePoint, trim_history
 
 #: What a finished ``fit`` leaves beside its checkpoints (cleared when a run starts afresh).
@@ -291,17 +293,12 @@ def _score(module: MotionModule, sequences, offsets, cfg: ExperimentConfig, meth
 # ---- checkpoints ---------------------------------------------------------------------
 
 def load_module(checkpoint: str | Path) -> MotionModule:
-    """A trained module from a checkpoint, or one clear error line (ConfigError)."""
+    """A trained MotionModule (to train or inspect its losses) from a checkpoint, or one clear
+    error line (ConfigError). To run a model, ``inference.load_model`` needs no Lightning."""
     ckpt = read_checkpoint(checkpoint)
-    try:
-        module = MotionModule(ckpt["hyper_parameters"]["config"])
-    except ConfigError as err:
-        raise ConfigError(f"checkpoint {checkpoint}: {err}") from None
-    module.on_load_checkpoint(ckpt)
-    try:
-        module.load_state_dict(ckpt["state_dict"])
-    except (RuntimeError, KeyError) as err:
-        raise ConfigError(f"checkpoint {checkpoint} does not match this code's networks: {first_line(err)}") from None
+    module = MotionModule(to_container(checkpoint_config(ckpt, checkpoint)))
+    load_weights(module, ckpt, checkpoint)
+    module.loaded_from = loaded_from(ckpt, checkpoint)
     return module
 
 
@@ -336,11 +333,18 @@ def _usable_cache(cache_dir: str | None, cfg: ExperimentConfig) -> Path:
     return cache
 
 
-def run_cache(module: MotionModule, cache_dir: str | Path) -> MotionCache:
-    """``cache_dir`` opened with the run's own skeleton and normalisation (from its checkpoint),
-    so any folder of prepared takes (no training takes needed) scores the run as its own did."""
-    return MotionCache(cache_dir, module.cfg.data.skeleton, offsets=module.offsets.double(),
-                       normalizer=Normalizer(module.mean.clone(), module.std.clone()))
+def score_record(module: MotionModule, cache: MotionCache, methods: list[str]) -> dict:
+    """``provenance.record`` for a table of ``methods`` of ``module`` on ``cache``: the
+    checkpoint's file and step, each row's sampling plan and the split (the run's split file
+    and its sha1, and a hash of the scored folder's take -> side assignment)."""
+    split_file = module.cfg.data.split
+    sides = {e["take"]: e["split"] for e in cache.manifest["takes"] if e.get("file")}
+    return provenance.record(
+        checkpoint=getattr(module, "loaded_from", None),
+        plans={name: inference.plan_record(module, name) for name in methods},
+        split={"name": cache.manifest.get("split"), "run_split_file": portable(str(split_file)),
+               "run_split_file_sha1": provenance.file_sha1(split_file), "sides_sha1": provenance.sides_sha1(sides)},
+    )
 
 
 def test(checkpoint: str | Path, cache_dir: str | None = None, split: str = "test", out_dir: str | Path | None = None,
@@ -379,7 +383,8 @@ def test(checkpoint: str | Path, cache_dir: str | None = None, split: str = "tes
         names = methods or module.method_names()
         rows = [*names, *([f"{n}{IK_SUFFIX}" for n in names] if cfg.eval.arm_ik else []), "mean pose", "GT"]
         scored = ScoredOn(weights_stamp(module.state_dict()), portable(str(cache.root)), split,
-                          [s.name for s in sequences], rows, to_container(cfg)["sampler"], cfg.eval.seed)
+                          [s.name for s in sequences], rows, to_container(cfg)["sampler"], cfg.eval.seed,
+                          record=score_record(module, cache, names))
         if not force:
             check_same_table(out, scored, own)
     results = _score(module, sequences, cache.offsets, cfg, methods, progress=progress)

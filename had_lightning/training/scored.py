@@ -3,7 +3,8 @@
 ``test --out FOLDER`` writes ``scored_on.json`` beside ``metrics.json`` (a sidecar:
 ``metrics.json`` stays ``{method: {metric: value}}`` for every reader of it): the
 checkpoint's weights (a hash), the cache (portable path), the split, its takes, the rows
-and the sampler settings. A folder that already holds a table of something else (another
+and the sampler settings, and a ``record`` of how it was made (the command, the
+commit, the checkpoint's step, each row's sampling plan, the split's hashes). A folder that already holds a table of something else (another
 checkpoint, cache, split, take set, method set or sampler setting) is refused without
 ``--force``; the same table scored again (e.g. after a code fix) is not "something else".
 
@@ -46,6 +47,10 @@ class ScoredOn:
     rows: list[str]  # metrics.json's keys, in order
     sampler: dict  # the effective sampler config
     eval_seed: int | None
+    # How the table was made (provenance.record: command, commit, version; the checkpoint's
+    # file, step and epoch; each row's sampling plan; the split's hashes). Not compared:
+    # the same table scored again by another command or commit is still the same table.
+    record: dict | None = None
 
     def write(self, folder: Path) -> None:
         (folder / SIDECAR).write_text(json.dumps(asdict(self), indent=1, allow_nan=False) + "\n")

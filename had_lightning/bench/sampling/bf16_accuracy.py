@@ -23,12 +23,12 @@ def precision_effect(checkpoint: str | Path, cache_dir: str | Path | None, split
     """{"checkpoint", "epoch", "split", "takes", "<method>": {"fp32": {...}, "bf16": {...},
     "bf16_all": {...}, "delta": bf16 - fp32, "delta_all": bf16_all - fp32}}; {"skipped": reason}
     when the checkpoint or the cache is missing."""
-    from ...training.run import load_module, run_cache
+    from ...inference.model import load_model, run_cache
 
     checkpoint = Path(checkpoint)
     if not checkpoint.exists():
         return {"skipped": f"no checkpoint at {checkpoint}"}
-    module = load_module(checkpoint).eval()
+    module = load_model(checkpoint)
     cache_dir = Path(cache_dir or module.cfg.data.cache_dir)  # default: the run's own data
     if not (cache_dir / "manifest.json").exists():
         return {"skipped": f"no prepared cache at {cache_dir}"}

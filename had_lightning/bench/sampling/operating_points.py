@@ -57,7 +57,7 @@ def _val_scorer(module: MotionModule | None, cache: str | Path | None, max_seque
     if module is None:
         return None
     from ...evaluation import evaluate
-    from ...training.run import run_cache
+    from ...inference.model import run_cache
 
     cache = cache or module.cfg.data.cache_dir  # default: the run's own data
     if not (Path(cache) / "manifest.json").exists():

@@ -63,6 +63,6 @@ def trained_module(checkpoint: str | Path | None) -> MotionModule | None:
     """The eval-mode module of a trained ``checkpoint``; None without one (or where it does not exist)."""
     if not checkpoint or not Path(checkpoint).exists():
         return None
-    from ...training.run import load_module
+    from ...inference.model import load_model
 
-    return load_module(checkpoint).eval()
+    return load_model(checkpoint)

@@ -1,0 +1,37 @@
+# Table 5 on this data as one sweep (issue 22): every method, 2 seeds, the same budget, on
+# three folds, with and without the training-crop augmentation (configs/augment/full.yaml):
+#   bandai2_to_cmu  train on bandai2 (3.5 h; walks, runs, turns, waves, raised hands), test on
+#                   the 8 CMU test takes (another studio, other motion)
+#   cmu_to_bandai2  train on CMU (24 min), test on bandai2's 286 test clips
+#   cmu_subjects    train on CMU's dance / martial-arts performers and subject 131, test on
+#                   every take of subjects 01, 02 and 11 (none of theirs in training)
+# 1024 steps a trial (16 epochs of 64 crops of 196 frames), seeds 0 and 1. CPU sizes: HAD as
+# `make fit`, AGRoL 6 x 256 at batch 64 (as results/cross), AGRoL-MLP and AvatarPoser as
+# their experiments. Each fold has its own cache (prepared on first use).
+# Cost here (2 cores): ~20 min a HAD trial, ~10 min an AGRoL one: the 48 trials are ~10 h,
+# so run it in parts (--only fold=cmu_to_bandai2 --only method=had,agrol), resuming across
+# sessions (a killed trial resumes from its last.ckpt). Not run as a sweep yet: the HAD and
+# AGRoL cells of the cmu_to_bandai2 fold were trained by hand with the same overrides
+# (runs/remedies, RESULTS.md "Remedies for new motion").
+name: table5_folds
+kind: train
+table: table5
+metric: mpjpe
+direction: minimize
+sampler: grid
+seeds: [0, 1]
+overrides: [trainer.enable_progress_bar=false, train.max_epochs=16, eval.every_n_epochs=4]
+space:
+  method:
+    had: [method=had]
+    agrol: [experiment=agrol, method=agrol, agrol.latent_dim=256, agrol.num_blocks=6, data.batch_size=64]
+    agrol_mlp: [experiment=agrol_mlp, method=agrol_mlp]
+    avatarposer: [experiment=avatarposer, method=avatarposer]
+  fold:
+    cmu_to_bandai2: [data.split=configs/data/splits/cmu_to_bandai2.yaml, data.cache_dir=cache/cmu_to_bandai2]
+    bandai2_to_cmu: [data.split=configs/data/splits/bandai2_to_cmu.yaml, data.cache_dir=cache/bandai2_to_cmu]
+    cmu_subjects: [data.split=configs/data/splits/cmu_subjects.yaml, data.cache_dir=cache/cmu_subjects]
+  recipe:
+    plain: []
+    augmented: [data.augment.mirror=0.5, data.augment.yaw=true, data.augment.scale=0.1, data.augment.time_warp=0.2,
+                data.augment.tracker_noise_m=0.003, data.augment.tracker_noise_deg=1.0]
