@@ -334,7 +334,8 @@ def test_sweep_shows_progress_metric_columns_and_figures(tmp_path, capsys):
         assert t.user_attrs["val/mpjpe"] == t.value
     plots = tmp_path / "runs" / "plots"
     names = sorted(p.name for p in plots.iterdir())
-    assert names == ["intermediate_values.png", "optimization_history.png", "param_importances.png"]
+    assert names == ["intermediate_values.png", "optimization_history.png", "parallel_coordinate.png",
+                     "param_importances.png"]
     for name in names:
         with Image.open(plots / name) as image:
             assert image.size[0] > 400 and len(np.unique(np.asarray(image.convert("L")))) > 10  # a drawn figure

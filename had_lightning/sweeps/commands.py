@@ -18,7 +18,6 @@ def _sweep(args: argparse.Namespace) -> int:
     from .launch import (DEFAULT_HEARTBEAT, SWEEP_RUNS, has_heartbeat, launch, open_storage, open_study, quiet_optuna,
                          work)
     from .report import write_figures
-    from .spec import SamplerKind
 
     quiet_optuna()
     heartbeat = args.heartbeat or DEFAULT_HEARTBEAT
@@ -34,10 +33,10 @@ def _sweep(args: argparse.Namespace) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     print(summary(study))
-    if spec.sampler is SamplerKind.tpe:  # a search: Optuna's own figures of it
-        figures = write_figures(study, Path(args.root or SWEEP_RUNS / study.study_name) / "plots")
-        if figures:
-            print("figures: " + ", ".join(str(p) for p in figures))
+    # Optuna's own figures of the study (a grid's too: its history, importances, parallel coordinates)
+    figures = write_figures(study, Path(args.root or SWEEP_RUNS / study.study_name) / "plots")
+    if figures:
+        print("figures: " + ", ".join(str(p) for p in figures))
     failed = [t.number for t in study.trials if t.state.name == "FAIL"
               and t.number not in {n for u in study.trials for n in u.system_attrs.get("retry_history", [])}]
     if state.left:

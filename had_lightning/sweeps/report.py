@@ -8,9 +8,9 @@ and Optuna's own figures.
 - :func:`metric_attrs`: each metric of a trial as a user attribute of its own
   (``val/mpjpe``, ``test/jitter``, ...: the trial method's, mean over its seeds), so
   optuna-dashboard shows them as columns beside the objective;
-- :func:`write_figures`: optimisation history, parameter importances and intermediate
-  values (``optuna.visualization.matplotlib``) as PNGs in ``ROOT/plots/``, written by
-  ``sweep`` for a TPE search (``hparams``). A figure Optuna cannot draw yet (importances
+- :func:`write_figures`: optimisation history, parameter importances, parallel coordinates
+  and intermediate values (``optuna.visualization.matplotlib``) as PNGs in ``ROOT/plots/``,
+  written by ``sweep`` at its end (a grid or a TPE search). A figure Optuna cannot draw yet (importances
   before two finished trials, intermediate values without pruning reports) is skipped.
 """
 
@@ -29,6 +29,7 @@ from .spec import SamplerKind, SweepSpec
 #: File name -> the optuna.visualization.matplotlib function that draws it.
 FIGURES = {"optimization_history.png": "plot_optimization_history",
            "param_importances.png": "plot_param_importances",
+           "parallel_coordinate.png": "plot_parallel_coordinate",
            "intermediate_values.png": "plot_intermediate_values"}
 
 
