@@ -16,9 +16,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from .roots import CHECKOUT
 from .version import __version__
-
-REPO_ROOT = Path(__file__).resolve().parents[1]
 
 #: The command line's arguments, set by ``cli.main`` (None: not run through the command line).
 _COMMAND: list[str] | None = None
@@ -39,9 +38,9 @@ def command_line(arguments: list[str] | None = None) -> str:
     return shlex.join(["python", *sys.argv])
 
 
-def git_commit(root: Path = REPO_ROOT) -> dict[str, str | bool | None]:
+def git_commit(root: Path | None = CHECKOUT) -> dict[str, str | bool | None]:
     """{"commit": HEAD's sha or None outside a git checkout, "dirty": tracked files changed}."""
-    if not (root / ".git").exists():
+    if root is None or not (root / ".git").exists():
         return {"commit": None, "dirty": None}
     try:
         sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
