@@ -27,7 +27,7 @@ from .paths import MOCAP_MARK, PATH_KEYS, PROJECT_FOLDERS, absolute, localize, m
 from .diffusion import SamplerConfig, ScheduleConfig
 from .models import AGRoLConfig, AvatarPoserConfig, HANConfig
 from .data.units import UNIT_CHOICES
-from .models.losses import DiffusionLoss
+from .models.losses import DiffusionLoss, PositionLossConfig
 
 EXPERIMENT_DIR = RESOURCE_ROOT / "configs" / "experiment"
 
@@ -88,6 +88,10 @@ class TrainConfig:
     # (models/losses.py). Measured (RESULTS.md "Fidelity switches", 512 steps, val): the
     # squared L2 is worse on both counts (HAD 15.55 cm / jitter 63.6 against 15.25 / 38.1).
     loss: DiffusionLoss = DiffusionLoss.per_joint_l2
+    # An FK position term (head-aligned, metres) on the x0 of HAD's HANs, AGRoL and
+    # AGRoL-MLP, and an extra one on the wrists (models/losses.py PositionLossConfig; not in
+    # the paper). Off by default; configs/remedy/positions.yaml turns it on (issue 22 §4).
+    position_loss: PositionLossConfig = field(default_factory=PositionLossConfig)
     # 32 epochs x 64 steps = 2048 optimiser steps: the shipped pretrained/had_default, the
     # largest budget of the budget curve (RESULTS.md). `make fit` on a quiet 2-core machine:
     # see README "Training" for the measured wall time.

@@ -1,9 +1,10 @@
-"""Seamless offline takes (``apps.blend``): overlapping windows crossfaded, on real takes.
+"""Seamless offline takes (``apps.blend``, ``apps.inpaint``): overlapping windows joined, on real takes.
 
 The protocol's back-to-back windows leave a seam every N rows (37 cm at the right wrist
-between frames 195 and 196 of the salsa example); the apps' overlapping, crossfaded
-windows must not: at every window boundary the largest joint's jump from one frame to
-the next stays within the take's own 99th percentile of such jumps.
+between frames 195 and 196 of the salsa example); the apps' overlapping windows, crossfaded
+(``blend``) or each inpainted after the one before it (``inpaint``), must not: at every
+window boundary the largest joint's jump from one frame to the next stays within the
+take's own 99th percentile of such jumps.
 """
 
 from __future__ import annotations
@@ -15,12 +16,14 @@ import torch
 
 from apps_support import EXAMPLE_CSV, one_thread
 from had_lightning.apps.blend import (
+    Join,
     blend_rot6d,
     blended_pieces,
     check_overlap,
     overlapping_starts,
     window_weights,
 )
+from had_lightning.apps.inpaint import inpaint_starts
 from had_lightning.apps.reconstruct import reconstruct, tracking_from_mocap
 from had_lightning.apps.tracking_io import load_tracking
 from had_lightning.geometry import Joint, axis_angle_to_matrix, geodesic_angle, matrix_to_rot6d, rot6d_to_matrix
@@ -49,18 +52,26 @@ def frame_jumps_cm(positions: torch.Tensor) -> torch.Tensor:
     return (positions[1:] - positions[:-1]).norm(dim=-1) * 100.0
 
 
-def boundaries(num_rows: int, overlap: int) -> list[int]:
+def boundaries(num_rows: int, overlap: int, join: Join = Join.blend) -> list[int]:
     """The frames where a window starts or ends inside the take (overlap 0: the protocol's seams)."""
     if overlap == 0:
         return list(range(N, num_rows, N))
-    starts = overlapping_starts(num_rows, N, overlap)
+    starts = (inpaint_starts if join is Join.inpaint else overlapping_starts)(num_rows, N, overlap)
     return sorted(set(starts[1:] + [s + N for s in starts[:-1]]))
 
 
-def worst_boundary_and_p99(positions: torch.Tensor, overlap: int) -> tuple[float, float]:
+def worst_boundary_and_p99(positions: torch.Tensor, overlap: int, join: Join = Join.blend) -> tuple[float, float]:
     jumps = frame_jumps_cm(positions).max(dim=-1).values  # (T - 1,) the largest joint's jump
-    worst = max(float(jumps[b - 1]) for b in boundaries(positions.shape[0], overlap))
+    worst = max(float(jumps[b - 1]) for b in boundaries(positions.shape[0], overlap, join))
     return worst, float(torch.quantile(jumps, 0.99))
+
+
+@pytest.fixture(scope="module")
+def bandai2(model, mocap_root, tmp_path_factory):
+    """(tracking, truth) of BANDAI2_CLIP on had_default's skeleton."""
+    with zipfile.ZipFile(mocap_root / "bandai2" / "data.zip") as z:
+        path = z.extract(BANDAI2_CLIP, tmp_path_factory.mktemp("bandai2"))
+    return tracking_from_mocap(path, model.offsets.double())
 
 
 def test_the_salsa_example_has_no_seam(model):
@@ -79,10 +90,8 @@ def test_the_salsa_example_has_no_seam(model):
     assert worst_boundary_and_p99(seamed.positions, 0)[0] > p99
 
 
-def test_a_bandai2_clip_has_no_seam_in_any_batching(model, mocap_root, tmp_path):
-    with zipfile.ZipFile(mocap_root / "bandai2" / "data.zip") as z:
-        path = z.extract(BANDAI2_CLIP, tmp_path)
-    tracking, truth = tracking_from_mocap(path, model.offsets.double())
+def test_a_bandai2_clip_has_no_seam_in_any_batching(model, bandai2):
+    tracking, truth = bandai2
     overlap = check_overlap(None, N)
     seamed = reconstruct(model, tracking, overlap=0, truth=truth)
     blended = reconstruct(model, tracking, truth=truth)
@@ -98,6 +107,50 @@ def test_a_bandai2_clip_has_no_seam_in_any_batching(model, mocap_root, tmp_path)
     assert float((small.positions - blended.positions).abs().max()) < 1e-6
     # Blending does not cost accuracy (the protocol's windows score within a few per cent).
     assert float(blended.errors_cm().mean()) < 1.05 * float(seamed.errors_cm().mean())
+
+
+# The inpainting join (issue 25 §1's second remedy), measured on the same takes by the same bar.
+# It fails the bar where the blend passes (``bench --joins``; numbers in apps/blend.py's
+# docstring): that is why blend is the default. The day inpainting passes, this fails, and the
+# default is to be revisited.
+def test_blend_is_the_default_join_because_inpainting_leaves_seams(model, bandai2):
+    overlap = check_overlap(None, N)
+    salsa = reconstruct(model, load_tracking(EXAMPLE_CSV), join=Join.inpaint)
+    wrist = float(frame_jumps_cm(salsa.positions)[N - 1, Joint.r_wrist])
+    worst, p99 = worst_boundary_and_p99(salsa.positions, overlap, Join.inpaint)
+    print(f"\nsalsa inpainted: right wrist 195 -> 196 {wrist:.2f} cm; worst boundary jump {worst:.2f} cm, p99 {p99:.2f}")
+    assert wrist > SEAM_CM and worst > p99  # x0 replacement: the known rows end in a seam (20.5 cm)
+    tracking, truth = bandai2
+    inpainted = reconstruct(model, tracking, truth=truth, join=Join.inpaint)
+    worst_i, p99_i = worst_boundary_and_p99(inpainted.positions, overlap, Join.inpaint)
+    blended = reconstruct(model, tracking, truth=truth)
+    worst_b, p99_b = worst_boundary_and_p99(blended.positions, overlap)
+    print(f"bandai2: worst boundary jump / p99 inpainted {worst_i:.2f} / {p99_i:.2f}, blended {worst_b:.2f} / {p99_b:.2f}")
+    assert worst_i / p99_i > worst_b / p99_b  # 1.03 against 0.73
+    assert reconstruct(model, tracking, truth=truth, join=None).positions.equal(blended.positions)  # the default
+
+
+def test_the_join_switch_is_followed_by_the_api_and_the_command(model, tmp_path):
+    """``join`` changes the take (both share the first window's sample up to the blend's first
+    crossfade), and the API and ``reconstruct --join`` give what ``apps.reconstruct`` gives."""
+    import had_lightning
+    from had_lightning.apps.reconstruct import load_npz
+    from had_lightning.apps.tracking_io import read_tracking
+    from had_lightning.cli import main as cli_main
+
+    tracking = load_tracking(EXAMPLE_CSV)
+    blended, inpainted = (reconstruct(model, tracking, join=j) for j in (Join.blend, Join.inpaint))
+    assert torch.equal(reconstruct(model, tracking).positions, blended.positions)  # blend: the default
+    first_ramp = overlapping_starts(blended.num_frames, N, check_overlap(None, N))[1]
+    # (one window a call against three: float rounding only)
+    torch.testing.assert_close(inpainted.positions[:first_ramp], blended.positions[:first_ramp], atol=1e-6, rtol=0)
+    assert float((inpainted.positions - blended.positions).norm(dim=-1).max()) > 0.01  # > 1 cm somewhere
+    raw = read_tracking(EXAMPLE_CSV)
+    api = had_lightning.reconstruct(raw.time, raw.positions, raw.quaternions, model=model, join="inpaint")
+    assert torch.allclose(api.positions, inpainted.positions)
+    assert cli_main(["reconstruct", "--run", "had_default", "--input", str(EXAMPLE_CSV), "--join", "inpaint",
+                     "--output", str(tmp_path / "take.npz")]) == 0
+    assert torch.allclose(load_npz(tmp_path / "take.npz").positions, inpainted.positions.float().double())
 
 
 @pytest.mark.parametrize("rows", [197, 230, 391, 392, 1000, 12_345])

@@ -134,3 +134,43 @@ def test_claims_give_three_way_verdicts_from_paired_takes_or_from_seeds(tmp_path
     assert found[("had", "agrol", "mpjpe")].verdict() == "holds (gap against stds)"
     one_seed = {(c.lower, c.higher, c.metric): c for c in claims.table1_claims(tables.table1(runs[:3]))}
     assert one_seed[("had", "agrol", "mpjpe")].verdict() == "unresolved (1 seed)"
+
+
+def test_table5_rows_by_fold_and_recipe_with_paired_claims_against_every_baseline(tmp_path):
+    """sweeps/table5_folds.yaml's records (method x fold x recipe x seed, per-take files in
+    each trial's test/ folder): a row per method, fold and recipe, HAD's claims against all
+    three baselines on each fold, and each recipe against plain."""
+    from had_lightning.sweeps import claims, paper, tables
+
+    rng = np.random.default_rng(1)
+    level = rng.uniform(5, 15, 30)
+    offset = {"had": -1.0, "agrol": 0.0, "agrol_mlp": 1.0, "avatarposer": -1.0}  # HAD ties AvatarPoser
+    records = []
+    for method in tables.TABLE5_METHODS:
+        for recipe, shift in (("plain", 0.0), ("augmented", 0.8)):
+            if recipe == "augmented" and method != "had":
+                continue  # a partial sweep: only HAD has the second recipe
+            for seed in (0, 1):
+                values = level + offset[method] + shift + rng.normal(0, 0.3, 30)
+                folder = tmp_path / f"{method}-{recipe}-{seed}"
+                _run(folder / "test", {method: {"mpjpe": list(values), "jitter": list(values / 2)}})
+                means = {m: float(values.mean()) for m in paper.TABLE5_COLUMNS} | {"jitter": float(values.mean() / 2)}
+                records.append({"sweep": "table5_folds", "table": "table5", "row": f"{method}-cmu_subjects-{recipe}",
+                                "seed": seed, "params": {"method": method, "fold": "cmu_subjects", "recipe": recipe},
+                                "folder": str(folder), "method": method, "metrics": {"test": {method: means}}})
+    table = tables.table5(records)
+    assert table.mark_columns == ("test on", "recipe")
+    keys = [r.key for r in table.rows if r.n]
+    assert keys == ["had/cmu_subjects/plain", "had/cmu_subjects/augmented", "agrol/cmu_subjects/plain",
+                    "agrol_mlp/cmu_subjects/plain", "avatarposer/cmu_subjects/plain"]
+    assert table.row("agrol/cmu_subjects/augmented") is None  # not trained: no empty row
+    assert table.row("had/CMU").paper["mpjpe"] == 3.65  # the paper's AMASS rows stay beside ours
+    found = {(c.lower, c.higher, c.metric): c for c in claims.table5_claims(table)}
+    plain = "cmu_subjects/plain"
+    assert found[(f"had/{plain}", f"agrol/{plain}", "mpjpe")].outcome() is Verdict.holds
+    assert found[(f"had/{plain}", f"agrol_mlp/{plain}", "mpjpe")].outcome() is Verdict.holds
+    assert found[(f"had/{plain}", f"avatarposer/{plain}", "mpjpe")].outcome() is Verdict.unresolved
+    assert found[(f"had/{plain}", f"agrol/{plain}", "mpjpe")].paired.seeds == (2, 2)
+    aug = found[("had/cmu_subjects/augmented", f"had/{plain}", "mpjpe")]
+    assert aug.outcome() is Verdict.reversed and aug.text == "augmented beats plain (HAD, cmu_subjects)"
+    assert ("had/cmu_subjects/augmented", "agrol/cmu_subjects/augmented", "mpjpe") not in found

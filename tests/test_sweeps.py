@@ -449,3 +449,38 @@ def test_a_retried_train_trial_resumes_in_its_run_folder(small_cache, tmp_path, 
     assert Path(record["folder"]) == folder and starts == [0, 1]  # same folder, resumed at epoch 1
     epochs = [json.loads(line)["epoch"] for line in (folder / "val_history.jsonl").read_text().splitlines()]
     assert epochs == sorted(set(epochs)) and epochs[-1] == 1  # one history, no duplicates
+
+
+def test_table5_folds_hold_out_a_dataset_or_whole_performers():
+    """sweeps/table5_folds.yaml (issue 22 §1): four methods, three folds, two recipes, >= 2
+    seeds, the same training samples for every method; and no fold trains on what it tests."""
+    spec = load_spec("table5_folds")
+    assert set(spec.space["method"]) == set(tables.TABLE5_METHODS) and len(spec.seeds) >= 2
+    assert set(spec.space["fold"]) == {"bandai2_to_cmu", "cmu_to_bandai2", "cmu_subjects"}
+    assert set(spec.space["recipe"]) == {"plain", "augmented"}
+    samples = set()
+    for overrides in spec.space["method"].values():
+        cfg = load_config([], [*spec.overrides, *overrides])
+        samples.add(cfg.data.samples_per_epoch * cfg.train.max_epochs)  # crops seen: the budget
+    assert samples == {4096 * 16}
+    splits = {fold: load_split(REPO / next(o.split("=", 1)[1] for o in overrides if o.startswith("data.split=")))
+              for fold, overrides in spec.space["fold"].items()}
+    raw = {fold: yaml.safe_load((REPO / next(o.split("=", 1)[1] for o in overrides if o.startswith("data.split=")))
+                                .read_text()) for fold, overrides in spec.space["fold"].items()}
+    cmu_take, bandai_take = "cmu/asfamc/86/86_01", "bandai2/data/dataset-2_walk_normal_001"
+    assert splits["bandai2_to_cmu"].side(cmu_take) != "train" and splits["bandai2_to_cmu"].side(bandai_take) == "train"
+    assert splits["cmu_to_bandai2"].side(bandai_take) != "train" and splits["cmu_to_bandai2"].side(cmu_take) == "train"
+    assert all(t.startswith("cmu/") for t in raw["bandai2_to_cmu"]["test"])
+    assert all(t.startswith("bandai2/") for t in raw["cmu_to_bandai2"]["test"])
+
+    def subject(take: str) -> str | None:
+        """CMU's subject of cmu/asfamc/01/01_02 and of a BVH conversion cmu/bvh/mb/01_02 alike
+        (the Daz takes, cmu/bvh/daz/salsa/01, are numbered by take: other performers)."""
+        name = take.rsplit("/", 1)[1]
+        return name.split("_")[0] if "_" in name and take.startswith("cmu/") else None
+
+    held = raw["cmu_subjects"]["test"]
+    assert {subject(t) for t in held} == {"01", "02", "11"} and len(held) >= 20
+    for side in ("train", "val"):
+        assert not {subject(t) for t in raw["cmu_subjects"][side]} & {"01", "02", "11"}, side
+    assert splits["cmu_subjects"].side("cmu/bvh/mb/02_01") != "train"  # the MotionBuilder twin of a test take

@@ -82,7 +82,8 @@ def reconstruct(time, positions, quaternions, model, convention: Convention | st
                 method: str | None = None, online: bool = False, fill_gaps: bool = False,
                 calibration: Calibration | str | Path | None = None, tpose_frame: int | None = None,
                 source: str = "arrays", unit: str | None = None, quat_order: QuatOrder | str = QuatOrder.xyzw,
-                overlap: int | None = None, output: Output | str = Output.reconstruction, arm_ik: bool = False):
+                overlap: int | None = None, output: Output | str = Output.reconstruction, arm_ik: bool = False,
+                join: str | None = None):
     """A take of tracking arrays (numpy or torch) -> the body, as ``python -m had_lightning reconstruct``.
 
     Args:
@@ -95,8 +96,11 @@ def reconstruct(time, positions, quaternions, model, convention: Convention | st
         convention: ``"amass"`` (Z-up, the model's world) or ``"unity"`` (Y-up, left-handed).
         method, online, fill_gaps, calibration, tpose_frame, unit, quat_order: as the command's flags
             (``unit``: the positions' unit, None for metres; ``quat_order``: ``"xyzw"`` or ``"wxyz"``).
-        overlap: frames neighbouring offline windows share and crossfade over (None: a quarter of
+        overlap: frames neighbouring offline windows share and are joined over (None: a quarter of
             the window; 0: the protocol's back-to-back windows, with a seam every N frames).
+        join: how they are joined (``blend.Join``): ``"blend"`` crossfades them, ``"inpaint"``
+            samples each window conditioned on the previous one's last ``overlap`` frames
+            (diffusion methods only); None: ``blend.DEFAULT_JOIN`` (blend for a regressor).
         output: ``"reconstruction"`` or ``"smplx"`` (:func:`smplx_params`).
         arm_ik: put each wrist on its hand tracker (the arm IK, ``geometry.arm_ik``): the
             network's arms miss the controllers by centimetres; the rest of the body is unchanged.
@@ -121,7 +125,7 @@ def reconstruct(time, positions, quaternions, model, convention: Convention | st
         times = np.broadcast_to(time, positions.shape[:2]).copy()
         bodies = [reconstruct(times[b], positions[b], quaternions[b], module, convention, method, online, fill_gaps,
                               calibration, tpose_frame, f"{source}[{b}]", unit, quat_order, overlap,
-                              arm_ik=arm_ik)
+                              arm_ik=arm_ik, join=join)
                   for b in range(takes)]
         if output is Output.reconstruction:
             return bodies
@@ -132,7 +136,7 @@ def reconstruct(time, positions, quaternions, model, convention: Convention | st
         return {key: torch.stack([e[key] for e in each]) for key in each[0]}
     tracking = tracking_from_arrays(time, positions, quaternions, convention, fill_gaps, calibration, tpose_frame, source,
                                     unit, quat_order)
-    body = reconstruct_take(module, tracking, method, online=online, overlap=overlap, arm_ik=arm_ik)
+    body = reconstruct_take(module, tracking, method, online=online, overlap=overlap, arm_ik=arm_ik, join=join)
     return body if output is Output.reconstruction else smplx_params(body)
 
 

@@ -21,11 +21,35 @@ Evaluation keeps those windows (the paper's numbers are theirs); the apps run th
 
 Cost: the take needs ``N / (N - overlap)`` times the windows (1.33x at the default 49 of
 196). A take of at most N rows is one window, as the protocol reconstructs it.
+
+Blend is the default join (``DEFAULT_JOIN``); ``inpaint`` (``--join inpaint``: each window
+sampled after the previous one, its first ``overlap`` rows given as known rows, RePaint-style
+x0 replacement) was built and measured against it and loses on the seam bar, the first
+criterion (``python -m had_lightning bench --joins``: had_default, overlap 49, one thread;
+worst boundary jump / the take's p99 of per-frame jumps, cm):
+
+==========================  ===================  =====================
+take                        blend                inpaint
+==========================  ===================  =====================
+salsa example, 360 frames   1.34 / 1.93 (0.69)   20.53 / 2.69 (7.64)
+  right wrist 195 -> 196    0.75                 20.53
+bandai2 walk, 868 frames    3.98 / 5.46 (0.73)   5.20 / 5.07 (1.03)
+  MPJPE                     5.36                 5.22
+s / frame, vs blend         1                    1.25-1.52x (3 runs a take)
+==========================  ===================  =====================
+
+The known rows reach the new rows only through x_t, and these networks lean on the
+trackers: where a window's known rows end, its own rows go only part of the way to meet
+them (the salsa seam's 6D jump halves against the same window sampled free; 20.5 cm at the
+wrist, against 37 cm back to back). RePaint's resampling (2, 4, 8 rounds a step, tried in a
+scratch run) did not close it on the salsa take (19-32 cm): dropped. Inpainting wins 0.14 cm
+of MPJPE on the walk but costs more (a take's windows cannot share a batch).
 """
 
 from __future__ import annotations
 
 import math
+from enum import Enum
 from typing import Callable, Iterator
 
 import torch
@@ -39,6 +63,17 @@ DEFAULT_OVERLAP_PART = 0.25
 
 #: (start row of the first row, rows) -> (rows, 54) protocol input rows.
 RowReader = Callable[[int, int], torch.Tensor]
+
+
+class Join(str, Enum):
+    """How overlapping offline windows are joined (``reconstruct --join``, the API's ``join=``)."""
+
+    blend = "blend"  # this module: every window on its own, crossfaded over the shared rows
+    inpaint = "inpaint"  # ``inpaint``: each window inpainted after the previous one's last rows
+
+
+#: The join a take gets when none is asked for (module doc: why).
+DEFAULT_JOIN = Join.blend
 
 
 def check_overlap(overlap: int | None, window: int) -> int:

@@ -90,9 +90,12 @@ def _add_input(parser: argparse.ArgumentParser, required: bool = True) -> None:
     parser.add_argument("--quat-order", default="xyzw", choices=["xyzw", "wxyz"],
                         help="order of each quaternion's numbers in --input (default xyzw)")
     parser.add_argument("--fps", type=float, help="override the --from-mocap file's frame rate")
-    parser.add_argument("--overlap", type=int, help="frames neighbouring offline windows share and crossfade over, "
+    parser.add_argument("--overlap", type=int, help="frames neighbouring offline windows share and are joined over, "
                         "so the take has no seam (default: a quarter of the window, 49 of 196; 0: the protocol's "
                         "back-to-back windows)")
+    parser.add_argument("--join", choices=["blend", "inpaint"], help="how overlapping offline windows are joined: "
+                        "blend = crossfade them, inpaint = sample each window conditioned on the previous one's last "
+                        "--overlap frames (diffusion methods only; one window at a time). Default: blend")
     parser.add_argument("--arm-ik", action="store_true", help="put each wrist on its hand tracker (arm IK): the "
                         "network's hands miss the controllers by centimetres; the rest of the body is unchanged")
 
@@ -163,6 +166,16 @@ def _overlap(args: argparse.Namespace, module) -> int:
     return check_overlap(args.overlap, int(module.cfg.data.window))
 
 
+def _join(args: argparse.Namespace, module):
+    """``--join`` checked against the model (inpainting needs a diffusion method), before the input is read."""
+    from ..inference import is_diffusion
+    from .inpaint import check_join
+
+    if args.online and args.join is not None:
+        raise ValueError("--join is for the offline windows; --online gives each frame the window ending at it")
+    return check_join(args.join, is_diffusion(module))
+
+
 def _warned(tracking, module):
     """The take, its notes (repairs, a take shorter than a window) printed as warnings."""
     from .reconstruct import check_take
@@ -190,10 +203,10 @@ def _reconstruct_stoppable(args: argparse.Namespace) -> int:
         from .reconstruct import reconstruct_to_files
 
         module = load_trained(args.run, args.ckpt, args.steps)
-        overlap = _overlap(args, module)
+        overlap, join = _overlap(args, module), _join(args, module)
         tracking, truth = _tracking(args, module, stream=True)
         done = reconstruct_to_files(module, tracking, outputs, args.method, online=args.online, truth=truth,
-                                    progress=True, overlap=overlap, arm_ik=args.arm_ik)
+                                    progress=True, overlap=overlap, arm_ik=args.arm_ik, join=join)
     except _faults() as err:
         return _fail(err)
     summary = f"{done.frames} frames ({done.frames / done.fps:.2f} s) by {done.method}"
@@ -235,10 +248,10 @@ def _render_stoppable(args: argparse.Namespace) -> int:
             from .model import load_trained
 
             module = load_trained(args.run, args.ckpt, args.steps)
-            overlap = _overlap(args, module)
+            overlap, join = _overlap(args, module), _join(args, module)
             tracking, truth = _tracking(args, module)
             recon = reconstruct(module, tracking, args.method, online=args.online, truth=truth, overlap=overlap,
-                                arm_ik=args.arm_ik)
+                                arm_ik=args.arm_ik, join=join)
         else:
             return _fail(ValueError("give --reconstruction FILE.npz, or --run/--ckpt with --input/--from-mocap"))
         written = render_all(recon, video, args.plots, args.still, stride=args.stride, start=args.start,

@@ -3,8 +3,9 @@
 The steps are the protocol's (``evaluation.loop``): the 54-d input of every frame but
 the first (it has no velocity), windows of N = ``cfg.data.window`` frames (each window's
 noise seeded as ``inference.predictor`` does; offline, neighbours overlap by
-``overlap`` rows and are crossfaded there, ``blend``, so the take has no seam every N
-rows; ``overlap=0`` gives the protocol's back-to-back ``make_windows``), FK of
+``overlap`` rows and are joined there, so the take has no seam every N rows: crossfaded,
+``blend``, or each window inpainted after the one before it, ``inpaint``; ``overlap=0``
+gives the protocol's back-to-back ``make_windows``), FK of
 the predicted local rotations through the model's skeleton, and the body moved so that
 its head lands on the tracked head (the model does not predict the root translation;
 ``head_aligned_positions``). The root translation written out is what that move makes
@@ -16,7 +17,8 @@ input built from its own frames (``tracking.frames(lo, hi)``: an in-memory ``Tra
 or a ``tracking_stream.StreamedTracking`` that reads a CSV block by block, so the input
 need not be held either), so memory does not grow with the take and outputs are
 written as they come (:func:`reconstruct_to_files`); the numbers are those of the whole
-take at once (windows do not depend on each other). A take shorter than one window
+take at once (the windows of ``blend`` do not depend on each other; ``inpaint``'s each
+hold the one before it). A take shorter than one window
 (N + 1 tracking frames) is padded at the front as the protocol pads it, with a warning;
 two frames is the least (one pose).
 
@@ -35,9 +37,10 @@ import torch
 from ..evaluation.loop import Window, make_windows
 from ..geometry import NUM_JOINTS, axis_angle_to_matrix, forward_kinematics
 from ..geometry.arm_ik import solve_arms
-from ..inference import NoiseMode, check_method, predictor
-from .blend import blended_pieces, check_overlap
+from ..inference import NoiseMode, check_method, is_diffusion, predictor
+from .blend import Join, blended_pieces, check_overlap
 from .device import TrackingError
+from .inpaint import check_join, inpainted_pieces
 from .model import load_trained, pose_from_rot6d  # noqa: F401 (re-exported)
 from .online import causal_window_index
 from .outputs import Chunk, TakeWriter, check_take_outputs, numeric, open_npz
@@ -154,31 +157,39 @@ def _online_pieces(predictor, tracking: Tracking, window: int, batch_size: int) 
         yield a - 1, predictor(rows[index].float())[:, -1]
 
 
-def _pieces(predictor, tracking: Tracking, window: int, batch_size: int, online: bool, overlap: int
-            ) -> Iterator[tuple[int, torch.Tensor]]:
-    """The online, the protocol's (``overlap=0``, or a take of one window) or the blended offline pieces."""
+def _pieces(predictor, tracking: Tracking, window: int, batch_size: int, online: bool, overlap: int,
+            join: Join = Join.blend) -> Iterator[tuple[int, torch.Tensor]]:
+    """The online, the protocol's (``overlap=0``, or a take of one window), the blended or the
+    inpainted offline pieces."""
     rows = tracking.num_frames - 1
     if online:
         return _online_pieces(predictor, tracking, window, batch_size)
     if overlap == 0 or rows <= window:
         return _offline_pieces(predictor, tracking, window, batch_size)
-    return blended_pieces(predictor, lambda lo, hi: _sparse_rows(tracking, lo, hi), rows, window, overlap, batch_size)
+    read = lambda lo, hi: _sparse_rows(tracking, lo, hi)  # noqa: E731
+    if join is Join.inpaint:
+        return inpainted_pieces(predictor, read, rows, window, overlap)
+    return blended_pieces(predictor, read, rows, window, overlap, batch_size)
 
 
 def reconstruct_chunks(module, tracking: Tracking, method: str | None = None, online: bool = False,
                        truth: Truth | None = None, batch_size: int = 64, progress: bool = False,
-                       overlap: int | None = None, arm_ik: bool = False) -> Iterator[Chunk]:
+                       overlap: int | None = None, arm_ik: bool = False, join: Join | str | None = None
+                       ) -> Iterator[Chunk]:
     """The take's poses in consecutive :class:`outputs.Chunk` s (module doc). ``progress``: frames done
-    on stderr (``progress.Progress``). ``overlap``: rows neighbouring offline windows share and
-    crossfade over (``blend``; None: a quarter of the window); 0 gives the protocol's back-to-back
-    windows, seams and all. ``arm_ik``: each wrist put on its hand tracker (``geometry.arm_ik``)."""
+    on stderr (``progress.Progress``). ``overlap``: rows neighbouring offline windows share (None: a
+    quarter of the window); 0 gives the protocol's back-to-back windows, seams and all. ``join``: how
+    they are joined there (``blend.Join``: ``blend`` crossfades, ``inpaint`` conditions each window
+    on the previous one's last rows; None: ``blend.DEFAULT_JOIN``, blend for a regressor, which
+    cannot inpaint). ``arm_ik``: each wrist put on its hand tracker (``geometry.arm_ik``)."""
     method = check_method(module, method)
     window = int(module.cfg.data.window)
     check_take(tracking, window)
     overlap = check_overlap(overlap, window)
+    join = check_join(join, is_diffusion(module))
     offsets = module.offsets.detach().double().cpu()
     predict = predictor(module, method, noise=NoiseMode.fixed if online else NoiseMode.per_window)
-    pieces = _pieces(predict, tracking, window, batch_size, online, overlap)
+    pieces = _pieces(predict, tracking, window, batch_size, online, overlap, join)
     total = tracking.num_frames - 1
     with Progress(total, "reconstruct", "frame", enabled=progress) as bar, torch.no_grad():
         for first, rot6d in pieces:
@@ -199,12 +210,12 @@ def reconstruct_chunks(module, tracking: Tracking, method: str | None = None, on
 
 def reconstruct(module, tracking: Tracking, method: str | None = None, online: bool = False,
                 truth: Truth | None = None, batch_size: int = 64, overlap: int | None = None,
-                arm_ik: bool = False) -> Reconstruction:
+                arm_ik: bool = False, join: Join | str | None = None) -> Reconstruction:
     """Run ``method`` (default: ``inference.default_method``) of a trained module over a take, in memory
-    (``overlap``, ``arm_ik``: as :func:`reconstruct_chunks`)."""
+    (``overlap``, ``arm_ik``, ``join``: as :func:`reconstruct_chunks`)."""
     notes = list(tracking.notes) + check_take(tracking, int(module.cfg.data.window))
     chunks = list(reconstruct_chunks(module, tracking, method, online, truth, batch_size, overlap=overlap,
-                                     arm_ik=arm_ik))
+                                     arm_ik=arm_ik, join=join))
 
     def cat(name: str) -> torch.Tensor:
         return torch.cat([getattr(c, name) for c in chunks])
@@ -240,7 +251,8 @@ def with_arm_ik(recon: Reconstruction) -> Reconstruction:
 
 def reconstruct_to_files(module, tracking: Tracking, outputs: list[Path], method: str | None = None,
                          online: bool = False, truth: Truth | None = None, batch_size: int = 64,
-                         progress: bool = False, overlap: int | None = None, arm_ik: bool = False) -> WrittenTake:
+                         progress: bool = False, overlap: int | None = None, arm_ik: bool = False,
+                         join: Join | str | None = None) -> WrittenTake:
     """Reconstruct and write every output as the chunks come (all or none; see ``outputs.TakeWriter``).
 
     The outputs should have been checked (``outputs.check_take_outputs``) before the input was read."""
@@ -250,7 +262,7 @@ def reconstruct_to_files(module, tracking: Tracking, outputs: list[Path], method
     with TakeWriter(outputs, frames, module.offsets.detach().double().cpu(), method, tracking.fps,
                     truth is not None) as writer:
         for chunk in reconstruct_chunks(module, tracking, method, online, truth, batch_size, progress, overlap,
-                                        arm_ik):
+                                        arm_ik, join):
             writer.write(chunk)
             if truth is not None:
                 total_cm += float((chunk.positions - chunk.truth_positions).norm(dim=-1).sum()) * 100.0

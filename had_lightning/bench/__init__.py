@@ -8,7 +8,8 @@ The measurements are grouped by what they measure, one file per question:
 
 * ``sampling/``: what making poses costs: offline cost per pose and its scaling, online
   latency, the offline operating points and the online frontier, the compile payoff, bf16's
-  accuracy, the vmapped PMR pair, the kernel swaps, time by op, the roofline figure, the arm IK;
+  accuracy, the vmapped PMR pair, the kernel swaps, time by op, the roofline figure, the arm IK,
+  the offline joins' seams and cost (``--joins``);
 * ``training/``: what training costs: the Lightning step's overhead and data waiting,
   eager against compiled steps/s, samples/s by way of running (``--training-speedup``);
 * ``tools/``: the instruments: timing, FLOP counting, the matmul peak, and the subjects

@@ -31,6 +31,9 @@ def register(subparsers) -> None:
     bench.add_argument("--training-speedup", action="store_true",
                        help="only the training samples/s of each way of running (1 process, compiled, 2 DDP "
                             "processes), merged into --out (default bench.json) as training_ways/training_speedup")
+    bench.add_argument("--joins", action="store_true",
+                       help="only the seam and cost of the two offline joins (blend, inpaint) of had_default on the "
+                            "salsa example and a bandai2 clip (~1 min); with --out, merged into that file as 'joins'")
     bench.add_argument("--methods", default="had,agrol,agrol_mlp,avatarposer",
                        help="with --training-speedup: the methods, comma-separated")
     bench.set_defaults(func=_bench)
@@ -77,6 +80,22 @@ def _training_speedup(args: argparse.Namespace) -> int:
     return 0
 
 
+def _joins(args: argparse.Namespace) -> int:
+    """``bench --joins``: ``sampling.join_seams`` alone, printed (and merged into --out as ``joins``)."""
+    from .sampling.join_seams import join_study, render_joins
+
+    result = join_study()
+    result["command"] = "python -m had_lightning bench" + "".join(f" {a}" for a in sys.argv[2:])
+    print(render_joins(result))
+    if args.out:
+        out = Path(args.out)
+        bench = json.loads(out.read_text()) if out.exists() else {}
+        bench["joins"] = result
+        out.write_text(json.dumps(bench, indent=1, allow_nan=False) + "\n")
+        print(f"wrote joins into {out}")
+    return 0
+
+
 def _bench(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
@@ -88,6 +107,8 @@ def _bench(args: argparse.Namespace) -> int:
         return 2
     if args.training_speedup:
         return _training_speedup(args)
+    if args.joins:
+        return _joins(args)
     out = Path(args.out) if args.out else (None if args.quick else Path("bench.json"))
     if out is not None and (out.is_dir() or not os.access(out.parent if str(out.parent) else Path("."), os.W_OK)):
         print(f"error: --out {out}: not a writable file path", file=sys.stderr)

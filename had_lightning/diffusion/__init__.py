@@ -17,11 +17,13 @@ from .composite import (
 )
 from .samplers import (
     Denoiser,
+    KnownRows,
     SamplerKind,
     ancestral_step,
     ddim_step,
     gaussian,
     model_timesteps,
+    replace_known,
     reverse_step,
     sample_loop,
 )
@@ -29,6 +31,7 @@ from .schedule import NoiseSchedule, Posterior, ScheduleConfig, ScheduleKind, co
 
 __all__ = [
     "Denoiser",
+    "KnownRows",
     "NoiseSchedule",
     "PairDenoiser",
     "PhasePlan",
@@ -48,6 +51,7 @@ __all__ = [
     "merge_upper_lower",
     "model_timesteps",
     "pmr_steps",
+    "replace_known",
     "reverse_step",
     "sample_loop",
     "step_plan",

@@ -22,7 +22,7 @@ from typing import Callable, Mapping
 import torch
 from torch import Tensor
 
-from .samplers import Denoiser, Generators, SamplerKind, gaussian, model_timesteps, reverse_step
+from .samplers import Denoiser, Generators, KnownRows, SamplerKind, gaussian, model_timesteps, replace_known, reverse_step
 from .schedule import NoiseSchedule
 
 #: ``(x_t, t, cond) -> (x0_ap, x0_sp)``: both networks of a PMR step in one call (e.g. one batch).
@@ -89,6 +89,7 @@ def composite_sample(
     motion_dim: int,
     upper_mask: Tensor | None = None,
     pair_denoiser: PairDenoiser | None = None,
+    known: KnownRows | None = None,
 ) -> Tensor:
     """cond: (B, N, C) -> x_0: (B, N, motion_dim), from x_T ~ N(0, I).
 
@@ -96,7 +97,9 @@ def composite_sample(
     schedule: the training schedule; it is respaced to ``config.steps`` here (respacing an
     already respaced schedule of that length changes nothing). upper_mask: (motion_dim,)
     bool, needed when any step is PMR. pair_denoiser: if given, PMR steps call it once
-    instead of calling m_a and m_s apart.
+    instead of calling m_a and m_s apart. known: frames to inpaint around (``KnownRows``:
+    (B, N, motion_dim) normalised values, (B, N) or (N,) mask), put into every step's x0
+    estimate, after PMR's merge; None: the plain sampler, bit for bit.
     """
     plan = step_plan(config)
     spaced = schedule.respace(config.steps)
@@ -123,5 +126,6 @@ def composite_sample(
             x0_hat = next(iter(denoisers.values()))(x, t, cond)
         else:
             x0_hat = net(kind.value)(x, t, cond)  # Eq. (14) for ap, Eq. (15) for sp
+        x0_hat = replace_known(x0_hat, known)  # inpainting (KnownRows): the known frames' x0
         x = reverse_step(config.kind, spaced, x, x0_hat, k, generator, config.eta)  # (B, N, K)
-    return x
+    return replace_known(x, known)

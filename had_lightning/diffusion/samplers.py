@@ -4,11 +4,15 @@ The sampler never owns the network: a denoiser is any callable
 ``(x_t (B, N, K), t (B,) long, cond (B, N, C)) -> x0_hat (B, N, K)`` with t the ORIGINAL
 training-step index (the respaced schedule's ``timesteps[k]``). Randomness comes only
 from the ``torch.Generator`` passed in.
+
+Inpainting: a window some of whose frames are known (:class:`KnownRows`) is sampled with
+the known values put into the x0 estimate at every step.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from enum import Enum
 from typing import Callable, Sequence
 
@@ -25,6 +29,41 @@ Generators = torch.Generator | Sequence[torch.Generator]
 class SamplerKind(str, Enum):
     ancestral = "ancestral"  # DDPM posterior step with the posterior variance: AGRoL's test-time sampler
     ddim = "ddim"  # Song et al. 2021; eta = 0 makes it deterministic
+
+
+@dataclass
+class KnownRows:
+    """Frames of a window whose clean value is known: the sampler inpaints the others.
+
+    x0: (B, N, K) the known clean values, in the sampler's space (the normalised features);
+    only the known frames are read. mask: (B, N) or (N,) bool, True on a known frame.
+
+    RePaint-style replacement (Lugmayr et al. 2022, "RePaint: Inpainting using Denoising
+    Diffusion Probabilistic Models"), done on the x0 estimate, as these denoisers predict x0:
+    at every reverse step the denoiser's x0_hat takes ``x0`` at the known frames before the
+    step to x_{t-1}. RePaint puts the known values noised by q(x_{t-1} | x0) into x_{t-1}
+    instead; here the posterior step q(x_{t-1} | x_t, x0) draws the known frames of x_{t-1},
+    which has the same law when x_t's known frames follow q(x_t | x0) (nearly so for
+    x_T ~ N(0, I), its ᾱ near 0, and then for every step after it). The unknown frames see the known ones through the network.
+    No resampling (RePaint's jumps back): the network calls stay R. The sample's known
+    frames are ``x0``'s exactly (:meth:`apply` on the last x too).
+    """
+
+    x0: Tensor
+    mask: Tensor
+
+    def apply(self, x0_hat: Tensor) -> Tensor:
+        """(B, N, K) x0 estimate -> the same with the known frames set to ``x0``."""
+        if self.x0.shape != x0_hat.shape or self.mask.shape not in (x0_hat.shape[:2], x0_hat.shape[1:2]):
+            raise ValueError(f"known rows {tuple(self.x0.shape)}, mask {tuple(self.mask.shape)} for a sample of "
+                             f"{tuple(x0_hat.shape)}: need (B, N, K) and (B, N) or (N,)")
+        known = self.mask.to(device=x0_hat.device, dtype=torch.bool)[..., None]  # (B, N, 1) or (N, 1)
+        return torch.where(known, self.x0.to(device=x0_hat.device, dtype=x0_hat.dtype), x0_hat)
+
+
+def replace_known(x0_hat: Tensor, known: KnownRows | None) -> Tensor:
+    """``known.apply(x0_hat)``; ``x0_hat`` itself (the very tensor) without known rows."""
+    return x0_hat if known is None else known.apply(x0_hat)
 
 
 def gaussian(shape: tuple[int, ...], like: Tensor, generator: Generators) -> Tensor:
@@ -82,13 +121,15 @@ def reverse_step(kind: SamplerKind, schedule: NoiseSchedule, x_t: Tensor, x0_hat
 
 
 def sample_loop(denoiser: Denoiser, cond: Tensor, schedule: NoiseSchedule, generator: Generators, *,
-                motion_dim: int, kind: SamplerKind = SamplerKind.ancestral, eta: float = 0.0) -> Tensor:
+                motion_dim: int, kind: SamplerKind = SamplerKind.ancestral, eta: float = 0.0,
+                known: KnownRows | None = None) -> Tensor:
     """x_T ~ N(0, I) of shape (B, N, motion_dim), then R = schedule.num_steps reverse steps.
 
     ``schedule`` is already respaced (NoiseSchedule.respace); returns x_0: (B, N, motion_dim).
+    ``known``: frames to inpaint around (:class:`KnownRows`); None: the plain sampler.
     """
     x = gaussian((*cond.shape[:-1], motion_dim), cond, generator)  # (B, N, K)
     for k in reversed(range(schedule.num_steps)):
-        x0_hat = denoiser(x, model_timesteps(schedule, k, x), cond)  # (B, N, K)
+        x0_hat = replace_known(denoiser(x, model_timesteps(schedule, k, x), cond), known)  # (B, N, K)
         x = reverse_step(kind, schedule, x, x0_hat, k, generator, eta)
-    return x
+    return replace_known(x, known)

@@ -1,5 +1,6 @@
 """The one path from tracking windows to poses: ``predictor(model, name)``, sparse (B, N, 54)
--> real 6D (B, N, 132).
+-> real 6D (B, N, 132); a diffusion model's also takes known rows to inpaint around
+(``known_rot6d`` (B, N, 132) real 6D, ``known_mask`` (B, N) or (N,) bool: ``diffusion.KnownRows``).
 
 Evaluation (``training``'s validation and ``test``), the apps (``reconstruct``, ``stream``,
 the API) and ``bench`` all call :func:`predictor`; what differs between them is its options:
@@ -13,14 +14,19 @@ from typing import Callable
 
 import torch
 
-from ..diffusion import SamplerConfig, composite_sample
+from ..diffusion import KnownRows, SamplerConfig, composite_sample
 from ..geometry import MOTION_DIM
 from .backends import Backend, resolve, sampler_denoisers
 from .denoisers import InferencePrecision, inference_network
 from .networks import Model, is_diffusion
 from .plan import NoiseMode, noise_generators, with_steps
 
-Predictor = Callable[[torch.Tensor], torch.Tensor]
+#: sparse (B, N, 54) -> real 6D (B, N, 132); keywords ``known_rot6d``, ``known_mask`` (diffusion only).
+Predictor = Callable[..., torch.Tensor]
+
+
+class CannotInpaint(ValueError):
+    """Known rows given to a method that samples no diffusion (it makes a window in one pass)."""
 
 
 def predictor(model: Model, name: str, sampler: SamplerConfig | None = None, seed: int | None = None, *,
@@ -37,6 +43,11 @@ def predictor(model: Model, name: str, sampler: SamplerConfig | None = None, see
     networks (``compiled``: ``torch.compile``, once per model and network and once more per
     new batch size; ``onnxruntime``: the diffusion networks only, fp32; a regressor then runs
     eager). The defaults give the fp32 numbers every table is computed with.
+
+    The returned predictor's keywords ``known_rot6d`` (B, N, 132) real 6D and ``known_mask``
+    (B, N) or (N,) bool give a diffusion model frames to inpaint around (``diffusion.KnownRows``,
+    normalised here); the output's known frames are those values (to fp32 rounding of the
+    normalisation). A regressor raises :class:`CannotInpaint` when given them.
     """
     sampler = sampler or model.cfg.sampler
     seed = model.cfg.eval.seed if seed is None else seed
@@ -45,7 +56,11 @@ def predictor(model: Model, name: str, sampler: SamplerConfig | None = None, see
         bf16 = InferencePrecision(precision) is not InferencePrecision.fp32
         regress = inference_network(model, name, backend is Backend.compiled)
 
-        def predict_direct(sparse: torch.Tensor) -> torch.Tensor:
+        def predict_direct(sparse: torch.Tensor, known_rot6d: torch.Tensor | None = None,
+                           known_mask: torch.Tensor | None = None) -> torch.Tensor:
+            if known_rot6d is not None:
+                raise CannotInpaint(f"{name} regresses each window in one pass: it cannot be conditioned on known "
+                                    "rows (inpainting needs a diffusion method)")
             with torch.inference_mode(), torch.autocast(sparse.device.type, torch.bfloat16, enabled=bf16):
                 out = regress(sparse.to(model.device)).float()  # (B, N, 132)
             return out.clone()  # a normal tensor, usable outside inference mode
@@ -54,11 +69,16 @@ def predictor(model: Model, name: str, sampler: SamplerConfig | None = None, see
 
     denoisers, sampler = sampler_denoisers(model, name, sampler, backend=backend, precision=precision)
 
-    def predict(sparse: torch.Tensor) -> torch.Tensor:
+    def predict(sparse: torch.Tensor, known_rot6d: torch.Tensor | None = None,
+                known_mask: torch.Tensor | None = None) -> torch.Tensor:
         with torch.inference_mode():
             sparse = sparse.to(model.device)
+            known = None
+            if known_rot6d is not None:
+                normalised = (known_rot6d.to(device=model.device, dtype=model.mean.dtype) - model.mean) / model.std
+                known = KnownRows(normalised, known_mask.to(model.device))  # (B, N, 132), (B, N) or (N,)
             x0 = composite_sample(denoisers, sparse, model.schedule, sampler, noise_generators(noise, sparse, seed),
-                                  motion_dim=MOTION_DIM, upper_mask=model.upper_mask)  # (B, N, 132) normalised
+                                  motion_dim=MOTION_DIM, upper_mask=model.upper_mask, known=known)  # (B, N, 132) normalised
         return x0 * model.std + model.mean  # outside inference mode: a normal tensor
 
     return predict

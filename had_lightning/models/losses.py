@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from enum import Enum
 
 import torch
 
-from ..geometry import NUM_JOINTS, ROT6D_DIM
+from ..geometry import HANDS, NUM_JOINTS, ROT6D_DIM
 
 
 class DiffusionLoss(str, Enum):
@@ -35,6 +36,40 @@ def per_joint_l2(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     of each joint's 6D error, AGRoL's x0 loss in normalised space (Eq. 3 as the field runs it)."""
     diff = (pred - target).unflatten(-1, (NUM_JOINTS, ROT6D_DIM))  # (B, N, 22, 6)
     return torch.linalg.vector_norm(diff, dim=-1).mean()
+
+
+@dataclass
+class PositionLossConfig:
+    """An FK position term beside the 6D loss of HAD's HANs, AGRoL and AGRoL-MLP.
+
+    Not in the paper (Eq. 3/16 supervise the rotations alone, as AGRoL does); AvatarPoser's
+    recipe has one (``avatarposer_loss``). The predicted x0's joints are placed by FK
+    through the crop's skeleton and moved so the head sits on the true head, exactly as
+    evaluation places them (protocol.md "Evaluation"), so the term is the crop's
+    head-aligned MPJPE in metres and ``hand_weight``'s is its Hand PE: the wrists, which
+    the hand trackers locate, are what 6D losses leave 10-20 cm off on new motion.
+    0 (the default) adds nothing and costs nothing.
+    """
+
+    weight: float = 0.0  # x the mean over 22 joints and the frames of the position error (m)
+    hand_weight: float = 0.0  # x the same over the two wrists (added to the above)
+
+    @property
+    def enabled(self) -> bool:
+        return self.weight > 0 or self.hand_weight > 0
+
+
+def position_losses(cfg: PositionLossConfig, pred_positions: torch.Tensor,
+                    gt_positions: torch.Tensor) -> dict[str, torch.Tensor]:
+    """(B, N, 22, 3) head-aligned predicted and true positions (m) -> the weighted terms
+    {"position": ..., "hand": ...} that ``cfg`` turns on (mean Euclidean distances)."""
+    error = torch.linalg.vector_norm(pred_positions - gt_positions, dim=-1)  # (B, N, 22)
+    terms = {}
+    if cfg.weight > 0:
+        terms["position"] = cfg.weight * error.mean()
+    if cfg.hand_weight > 0:
+        terms["hand"] = cfg.hand_weight * error[..., list(HANDS)].mean()
+    return terms
 
 
 def avatarposer_loss(

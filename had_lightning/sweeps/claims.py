@@ -180,9 +180,21 @@ def table4_claims(table: PaperTable) -> list[Claim]:
 
 
 def table5_claims(table: PaperTable) -> list[Claim]:
-    folds = sorted({r.key.split("/", 1)[1] for r in table.rows if r.key.startswith("had/") and r.n})
-    return check(table, [Claim(f"HAD beats AGRoL on {f}", f"had/{f}", f"agrol/{f}", m)
-                         for f in folds for m in ("mpjpe", "mpjve", "jitter")])
+    """On each fold (and recipe): HAD beats each other method; and on each fold, every
+    other recipe beats "plain" for each method (row keys ``method/fold[/recipe]``)."""
+    keys = [r.key.split("/") for r in table.rows if r.n]
+    claims = []
+    for method, fold, *recipe in keys:
+        if method == "had":
+            for other, f, *r in keys:
+                if other != "had" and (f, r) == (fold, recipe):
+                    where = "/".join([fold, *recipe])
+                    claims += [Claim(f"HAD beats {paper.DISPLAY[other]} on {where}", f"had/{where}",
+                                     f"{other}/{where}", m) for m in ("mpjpe", "mpjve", "hand_pe", "jitter")]
+        if recipe and recipe != ["plain"] and table.row(f"{method}/{fold}/plain") is not None:
+            claims += [Claim(f"{recipe[0]} beats plain ({paper.DISPLAY[method]}, {fold})", f"{method}/{fold}/{recipe[0]}",
+                             f"{method}/{fold}/plain", m) for m in ("mpjpe", "jitter")]
+    return check(table, claims)
 
 
 CLAIMS = {"table1": table1_claims, "table2": table2_claims, "table3": table3_claims, "table4": table4_claims, "table5": table5_claims}

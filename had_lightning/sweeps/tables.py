@@ -27,7 +27,15 @@ from ..roots import REPO_ROOT, RESOURCE_ROOT
 
 #: The sweeps that fill each table (their default studies and run folders are named after them).
 TABLE_SWEEPS = {"table2": ["table2_components"], "table3": ["table3_phases"],
-                "table4": ["table4_pmr_steps", "table4_r1000"], "table5": ["table5_cross_dataset"]}
+                "table4": ["table4_pmr_steps", "table4_r1000"], "table5": ["table5_folds"]}
+
+
+def sweep_folders(name: str) -> list[Path]:
+    """The run folders of table ``name``'s sweeps under runs/sweeps, each sweep's parts run
+    with ``sweep --only`` (``SWEEP.only-...``) included."""
+    root = REPO_ROOT / "runs" / "sweeps"
+    return [f for sweep in TABLE_SWEEPS[name] for f in [root / sweep, *sorted(root.glob(f"{sweep}.only-*"))]
+            if f.is_dir()]
 
 
 # ---- records ---------------------------------------------------------------------------
@@ -299,25 +307,45 @@ def fold_of(record: dict) -> str:
     return str(record["params"].get("fold", "default"))
 
 
+def recipe_of(record: dict) -> str:
+    """The training recipe axis of sweeps/table5_folds.yaml ("plain", "augmented"), or ""."""
+    return str(record["params"].get("recipe", ""))
+
+
+#: Table 5's methods, in the order of its rows (HAD and AGRoL are the paper's two).
+TABLE5_METHODS = ("had", "agrol", "agrol_mlp", "avatarposer")
+
+
 def table5(records: list[dict], split: str = "test") -> PaperTable:
-    """Rows: each method on each of our folds; the paper's AMASS rows beside ours where the fold is theirs."""
-    groups = _group(_check(records, "table5"), lambda r: (r["method"], fold_of(r)))
-    folds = sorted({f for _, f in groups}, key=lambda f: (f not in paper.AMASS_FOLDS, f))
+    """Rows: each method on each of our folds (and training recipe, where the sweep has that
+    axis); the paper's AMASS rows beside ours where the fold is theirs. A row's key is
+    ``method/fold`` or ``method/fold/recipe``."""
+    groups = _group(_check(records, "table5"), lambda r: (r["method"], fold_of(r), recipe_of(r)))
+    folds = sorted({f for _, f, _ in groups}, key=lambda f: (f not in paper.AMASS_FOLDS, f))
+    recipes = sorted({r for _, _, r in groups}, key=lambda r: (r != "plain", r))
+    methods = [m for m in TABLE5_METHODS if m in {"had", "agrol"} or any(k[0] == m for k in groups)]
+    marks = ("test on", "recipe") if any(recipes) else ("test on",)
     rows = []
-    for method in ("agrol", "had"):
+    for method in methods:
         for fold in folds or []:
             theirs = paper.TABLE5.get((method, paper.AMASS_FOLDS.get(fold, "")), {})
-            rows.append(Row(f"{method}/{fold}", paper.DISPLAY[method], {"test on": paper.AMASS_FOLDS.get(fold, fold)},
-                            _stats(groups.get((method, fold), []), split, paper.TABLE5_COLUMNS), dict(theirs),
-                            _per_take(groups.get((method, fold), []), split)))
+            for recipe in recipes or [""]:
+                runs = groups.get((method, fold, recipe), [])
+                if recipe and not runs and recipe != "plain":
+                    continue  # a recipe this method was not trained with on this fold
+                key = "/".join(part for part in (method, fold, recipe) if part)
+                rows.append(Row(key, paper.DISPLAY[method],
+                                {"test on": paper.AMASS_FOLDS.get(fold, fold), **({"recipe": recipe} if recipe else {})},
+                                _stats(runs, split, paper.TABLE5_COLUMNS), dict(theirs), _per_take(runs, split)))
         for (m, dataset), theirs in paper.TABLE5.items():
             if m == method and dataset not in {paper.AMASS_FOLDS.get(f) for f in folds}:
                 rows.append(Row(f"{method}/{dataset}", paper.DISPLAY[method], {"test on": dataset + " (AMASS)"},
                                 {k: None for k in paper.TABLE5_COLUMNS}, dict(theirs)))
-    return PaperTable("table5", "Table 5: cross-dataset evaluation", paper.TABLE5_COLUMNS, ("test on",), rows,
-                      ["each fold trains on the other motion types (datasets) and tests on the held-out one",
-                       "the paper's rows are AMASS folds; the bundled folds are by motion type: compare HAD "
-                       "against AGRoL within a fold, not the values across"])
+    return PaperTable("table5", "Table 5: cross-dataset evaluation", paper.TABLE5_COLUMNS, marks, rows,
+                      ["each fold trains on the other motion (another dataset, other performers) and tests on the "
+                       "held-out one; every method of a fold has the same training samples",
+                       "the paper's rows are AMASS folds; ours are the bundled data's (sweeps/table5_folds.yaml): "
+                       "compare the methods within a fold, not the values across"])
 
 
 BUILDERS = {"table2": table2, "table3": table3, "table4": table4, "table5": table5}
@@ -380,8 +408,7 @@ def default_source(name: str) -> str | None:
     (``runs/``, as ``build`` reads them), else the committed tables in ``results/``."""
     if name == "table1":
         return None if any((REPO_ROOT / "runs").glob("*/metrics.json")) else str(RESULTS_DIR)
-    folders = [REPO_ROOT / "runs" / "sweeps" / sweep for sweep in TABLE_SWEEPS[name]]
-    own = [f for f in folders if f.is_dir() and next(f.rglob("trial.json"), None) is not None]
+    own = [f for f in sweep_folders(name) if next(f.rglob("trial.json"), None) is not None]
     return str(own[0]) if len(own) == 1 else (None if own else str(RESULTS_DIR))
 
 
@@ -403,8 +430,7 @@ def build(name: str, source: str | Path | Iterable[str | Path] | None = None, sp
     if name not in BUILDERS:
         raise ValueError(f"no table {name!r} (tables: table1, {', '.join(BUILDERS)})")
     if source is None:
-        folders = [REPO_ROOT / "runs" / "sweeps" / sweep for sweep in TABLE_SWEEPS[name]]
-        source = [f for f in folders if f.is_dir()] or folders[:1]
+        source = sweep_folders(name) or [REPO_ROOT / "runs" / "sweeps" / TABLE_SWEEPS[name][0]]
     if not isinstance(source, (str, Path)):
         records = [r for s in source for r in load_records(s, study_name)]
     else:

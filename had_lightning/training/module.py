@@ -24,11 +24,12 @@ import torch
 
 from ..config import ExperimentConfig, Method, OptimizerKind, to_container
 from ..diffusion import NoiseSchedule, SamplerConfig
-from ..geometry import MOTION_DIM, forward_kinematics, rot6d_to_matrix
+from ..geometry import MOTION_DIM, Joint, forward_kinematics, rot6d_to_matrix
 from .. import inference
 from ..inference import Predictor, build_networks
 from ..models import HAN, upper_body_feature_mask
-from ..models.losses import avatarposer_loss, diffusion_loss, per_joint_l2
+from ..evaluation.loop import head_aligned_positions
+from ..models.losses import avatarposer_loss, diffusion_loss, per_joint_l2, position_losses
 
 
 class MotionModule(L.LightningModule):
@@ -95,9 +96,27 @@ class MotionModule(L.LightningModule):
                 losses[f"{name}/final"] = diffusion_loss(kind, out.final, x0)  # Eq. (3)
                 if self.cfg.train.intermediate_supervision and net.config.hmr:
                     losses[f"{name}/coarse"] = diffusion_loss(kind, out.coarse, x0)  # IS, Eq. (16)
+                final = out.final
             else:
                 losses[name] = diffusion_loss(kind, out, x0)
+                final = out
+            losses.update(self._position_terms(name, final * self.std + self.mean, batch))
         return losses
+
+    def _position_terms(self, name: str, rot6d: torch.Tensor, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """``train.position_loss``'s terms for a predicted real 6D (B, N, 132): FK through
+        the crop's skeleton, head on the true head (as evaluation places it), in fp32."""
+        cfg = self.cfg.train.position_loss
+        if not cfg.enabled:
+            return {}
+        gt = batch["positions"].float()  # (B, N, 22, 3)
+        # An augmented crop (data.augment.scale) brings its own body: (B, 22, 3).
+        offsets = batch["offsets"][:, None].float() if "offsets" in batch else self.offsets
+        terms = self.__dict__.setdefault("_posed_terms", {})
+        if "call" not in terms:  # FK's 22 small steps: compiled with the networks (0.57x the eager time)
+            terms["call"] = torch.compile(_posed_terms, dynamic=False) if self.cfg.train.compile else _posed_terms
+        with torch.autocast(self.device.type, enabled=False):
+            return {f"{name}/{term}": value for term, value in terms["call"](cfg, rot6d.float(), offsets, gt).items()}
 
     def _training_call(self, name: str) -> Callable:
         """``networks[name]`` as training calls it: eager, or with ``train.compile`` its
@@ -116,7 +135,7 @@ class MotionModule(L.LightningModule):
         net = self._training_call(name)
         if self.method is Method.agrol_mlp:
             pred = net(batch["sparse"])  # (B, N, 132), real 6D (no normalisation: AGRoL-MLP, AvatarPoser)
-            return {name: per_joint_l2(pred, batch["motion"])}
+            return {name: per_joint_l2(pred, batch["motion"]), **self._position_terms(name, pred, batch)}
         k = min(self.cfg.avatarposer.train_frames, batch["sparse"].shape[1])
         pred = net(batch["sparse"], last=k)  # (B, K, 132): the crop's newest K frames
         motion, gt_positions = batch["motion"][:, -k:], batch["positions"][:, -k:]
@@ -160,3 +179,10 @@ class MotionModule(L.LightningModule):
     def predictor(self, name: str, sampler: SamplerConfig | None = None, seed: int | None = None, **options) -> Predictor:
         """``inference.predictor(self, name, sampler, seed, **options)``: sparse (B, N, 54) -> real 6D (B, N, 132)."""
         return inference.predictor(self, name, sampler, seed, **options)
+
+
+def _posed_terms(cfg, rot6d: torch.Tensor, offsets: torch.Tensor, gt: torch.Tensor) -> dict[str, torch.Tensor]:
+    """``position_losses`` of real 6D (B, N, 132) posed through ``offsets`` with the head on
+    the true head ``gt[..., head, :]`` (gt: (B, N, 22, 3)), as evaluation poses it."""
+    pred = head_aligned_positions(rot6d.unflatten(-1, (-1, 6)), offsets, gt[..., Joint.head, :])
+    return position_losses(cfg, pred, gt)

@@ -15,5 +15,7 @@ does not depend on them):
 * ``kernel_swaps``: the kernel swaps behind the speed work, against what they replaced;
 * ``time_by_op``: where a sampler's time goes (matmuls against the rest);
 * ``roofline``: the figure, achieved FLOP/s of each call against the matmul peak;
-* ``arm_ik_cost``: what the arm IK (``geometry.solve_arms``) adds per pose.
+* ``arm_ik_cost``: what the arm IK (``geometry.solve_arms``) adds per pose;
+* ``join_seams``: the offline joins (blend, inpaint) of a trained model: seams at the window
+  boundaries, MPJPE and the cost per frame (``bench --joins``).
 """
