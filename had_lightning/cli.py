@@ -149,6 +149,43 @@ def _test(args: argparse.Namespace) -> int:
     return 0
 
 
+def _spread(args: argparse.Namespace) -> int:
+    """``spread``: K samples of every window of a split, their spread against their error per
+    joint (``evaluation.spread``); Lightning-free. Exit 2 with one ``error:`` line for a fault."""
+    if (bad := _threads(args)) is not None:
+        print(f"error: {bad}", file=sys.stderr)
+        return 2
+    from .config import ConfigError, with_eval_overrides
+    from .evaluation.spread import sample_spread, write_spread
+    from .inference import check_method, load_model, plan_record, run_cache, sample_predictor
+    from .inference.checkpoints import find_checkpoint, resolve_run
+    from .paths import portable
+
+    try:
+        ckpt = Path(args.ckpt) if args.ckpt else find_checkpoint(resolve_run(args.run))
+        model = load_model(ckpt)
+        model.cfg = with_eval_overrides(model.cfg, [*args.overrides, f"sampler.samples={args.samples}"])
+        method = check_method(model, args.method)
+        cache = run_cache(model, args.cache or model.cfg.data.cache_dir)
+        sequences = cache.split_features(args.split)
+        if not sequences:
+            raise ValueError(f"{cache.root} has no {args.split!r} takes")
+        result = sample_spread(sample_predictor(model, method), sequences, cache.offsets, args.samples,
+                               window=model.cfg.data.window, batch_size=model.cfg.eval.batch_windows)
+    except (ConfigError, FileNotFoundError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    sampler = model.cfg.sampler
+    header = (f"{method}: {len(sequences)} {args.split} takes of {portable(str(cache.root))}, K = {args.samples} "
+              f"samples per window (R = {sampler.steps}, sampler.noise_scale={sampler.noise_scale:g}, "
+              f"eval.seed={model.cfg.eval.seed})")
+    print(f"{header}\n\n{result.to_markdown()}")
+    if args.out:
+        write_spread(Path(args.out), result, header,
+                     provenance.record(checkpoint=model.loaded_from, plans={method: plan_record(model, method)}))
+    return 0
+
+
 def _params(args: argparse.Namespace) -> int:
     from .models import parameter_table
 
@@ -206,6 +243,20 @@ def build_parser() -> argparse.ArgumentParser:
     test.add_argument("--method", action="append", help="only these methods (default: all the run has)")
     test.add_argument("overrides", nargs="*", help="sampler.*/eval.* key=value overrides, e.g. sampler.steps=5")
     test.set_defaults(func=_test)
+
+    spread = commands.add_parser("spread", help="K samples per window: each joint's spread over them against "
+                                 "the error of their mean and of one sample (issue 22's diagnosis)")
+    where = spread.add_mutually_exclusive_group(required=True)
+    where.add_argument("--run", help="run folder (uses checkpoints/best.ckpt)")
+    where.add_argument("--ckpt", help="checkpoint file")
+    spread.add_argument("--cache", help="prepared dataset folder (default: the run's)")
+    spread.add_argument("--split", default="test", help="split to measure (default: test)")
+    spread.add_argument("--samples", type=int, default=8, help="K samples per window (default 8; at least 2)")
+    spread.add_argument("--method", help="diffusion method (default: the run's first, e.g. had)")
+    spread.add_argument("--out", help="write spread.json and spread.md into this folder (default: print only)")
+    spread.add_argument("--threads", type=int, help="torch intra-op threads (default: torch's choice)")
+    spread.add_argument("overrides", nargs="*", help="sampler.*/eval.* key=value overrides, e.g. sampler.noise_scale=0.5")
+    spread.set_defaults(func=_spread)
 
     params = commands.add_parser("params", help="parameter counts of every network at paper size")
     params.set_defaults(func=_params)

@@ -14,6 +14,7 @@ in this checkout: the rules are in ``paths.py``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -278,6 +279,9 @@ def validate(cfg: ExperimentConfig) -> ExperimentConfig:
         ("logger.kinds", all(_logger_installed(k) for k in cfg.logger.kinds),
          "; ".join(f"{LoggerKind(k).value} needs pip install 'had_lightning[{LoggerKind(k).value}]'"
                    for k in cfg.logger.kinds if not _logger_installed(k))),
+        ("sampler.noise_scale", math.isfinite(cfg.sampler.noise_scale) and cfg.sampler.noise_scale >= 0,
+         f"{cfg.sampler.noise_scale} (need a finite scale >= 0; 1: x_T ~ N(0, I))"),
+        ("sampler.samples", cfg.sampler.samples >= 1, f"{cfg.sampler.samples} (need >= 1 samples per window)"),
         ("eval.every_n_epochs", e.every_n_epochs >= 1, f"{e.every_n_epochs} (need >= 1)"),
         ("eval.batch_windows", e.batch_windows >= 1, f"{e.batch_windows} (need >= 1)"),
         ("eval.max_sequences", e.max_sequences >= 0, f"{e.max_sequences} (need >= 0; 0: all)"),
@@ -351,6 +355,19 @@ def apply_overrides(cfg: ExperimentConfig, overrides: list[str]) -> ExperimentCo
         return validate(_paths_in_memory(OmegaConf.to_object(merged), absolute))
     except OmegaConfBaseException as err:
         raise ConfigError(_one_line(err)) from None
+
+
+#: Config groups an evaluation may change on a trained model: how it is sampled and scored.
+EVAL_OVERRIDE_GROUPS = ("sampler", "eval")
+
+
+def with_eval_overrides(cfg: ExperimentConfig, overrides: list[str]) -> ExperimentConfig:
+    """``cfg`` with ``sampler.*`` / ``eval.*`` overrides (Tables 3 and 4: no retraining)."""
+    for item in overrides:
+        if item.split("=", 1)[0].split(".", 1)[0] not in EVAL_OVERRIDE_GROUPS:
+            raise ConfigError(f"config error: {item!r}: an evaluation can only change "
+                              f"{', '.join(g + '.*' for g in EVAL_OVERRIDE_GROUPS)} (the rest needs a new fit)")
+    return apply_overrides(cfg, overrides)
 
 
 #: Keys whose default changed after runs were stored without them: a stored config that

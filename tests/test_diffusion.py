@@ -26,11 +26,8 @@ from had_lightning.diffusion import (
     sample_loop,
     step_plan,
 )
+from diffusion_support import COND, K, MASK, SCHEDULE
 
-K = 6  # toy motion size; the first half plays the upper body
-MASK = torch.tensor([True, True, True, False, False, False])
-COND = torch.zeros(2, 4, 3)  # (B, N, C)
-SCHEDULE = NoiseSchedule.from_config(ScheduleConfig())
 
 
 def recorder(value: float, calls: list, name: str):

@@ -13,19 +13,14 @@ from had_lightning.apps.blend import DEFAULT_JOIN, Join, overlapping_starts
 from had_lightning.apps.inpaint import check_join, inpaint_starts, inpainted_pieces
 from had_lightning.diffusion import (
     KnownRows,
-    NoiseSchedule,
     PhasePlan,
     SamplerConfig,
     SamplerKind,
-    ScheduleConfig,
     composite_sample,
     sample_loop,
 )
+from diffusion_support import COND, K, MASK, SCHEDULE
 
-K = 6  # toy motion size; the first half plays the upper body
-MASK = torch.tensor([True, True, True, False, False, False])
-COND = torch.zeros(2, 4, 3)  # (B, N, C)
-SCHEDULE = NoiseSchedule.from_config(ScheduleConfig())
 AP = lambda x, t, c: 0.5 * torch.tanh(x) + 0.1  # noqa: E731
 SP = lambda x, t, c: 0.9 * x - 0.2 * (t[:, None, None] / 1000)  # noqa: E731
 KNOWN_X0 = torch.randn(2, 4, K, generator=torch.Generator().manual_seed(5))

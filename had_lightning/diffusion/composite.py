@@ -22,7 +22,8 @@ from typing import Callable, Mapping
 import torch
 from torch import Tensor
 
-from .samplers import Denoiser, Generators, KnownRows, SamplerKind, gaussian, model_timesteps, replace_known, reverse_step
+from .samplers import (Denoiser, Generators, KnownRows, SamplerKind, initial_noise, model_timesteps, replace_known,
+                       reverse_step)
 from .schedule import NoiseSchedule
 
 #: ``(x_t, t, cond) -> (x0_ap, x0_sp)``: both networks of a PMR step in one call (e.g. one batch).
@@ -52,6 +53,12 @@ class SamplerConfig:
     phases: PhasePlan = PhasePlan.had
     kind: SamplerKind = SamplerKind.ancestral  # Eqs. (12)-(15) are posterior steps with sigma_t², as AGRoL
     eta: float = 0.0  # DDIM's noise scale (kind = ddim only); 0: deterministic
+    # x_T ~ N(0, noise_scale² I): 1 the paper's start; < 1 a tighter start (issue 22 §2's
+    # diagnosis), 0 a deterministic one. Only x_T: the posterior steps' noise is unchanged.
+    noise_scale: float = 1.0
+    # K: samples per window, drawn with different noise and averaged in 6D, then each joint
+    # made a rotation again (inference.predictor); 1 the paper's single sample. K x the calls.
+    samples: int = 1
 
 
 def pmr_steps(steps: int, share: float) -> int:
@@ -91,7 +98,7 @@ def composite_sample(
     pair_denoiser: PairDenoiser | None = None,
     known: KnownRows | None = None,
 ) -> Tensor:
-    """cond: (B, N, C) -> x_0: (B, N, motion_dim), from x_T ~ N(0, I).
+    """cond: (B, N, C) -> x_0: (B, N, motion_dim), from x_T ~ N(0, config.noise_scale² I).
 
     denoisers: {"ap": m_a, "sp": m_s} for the HAD plans; exactly one entry for ``single``.
     schedule: the training schedule; it is respaced to ``config.steps`` here (respacing an
@@ -99,7 +106,8 @@ def composite_sample(
     bool, needed when any step is PMR. pair_denoiser: if given, PMR steps call it once
     instead of calling m_a and m_s apart. known: frames to inpaint around (``KnownRows``:
     (B, N, motion_dim) normalised values, (B, N) or (N,) mask), put into every step's x0
-    estimate, after PMR's merge; None: the plain sampler, bit for bit.
+    estimate, after PMR's merge; None: the plain sampler, bit for bit. One sample per row of
+    ``cond``: ``config.samples`` is the predictor's to draw.
     """
     plan = step_plan(config)
     spaced = schedule.respace(config.steps)
@@ -115,7 +123,7 @@ def composite_sample(
             raise KeyError(f"the {config.phases} plan needs a denoiser named {name!r}; got {sorted(denoisers)}")
         return denoisers[name]
 
-    x = gaussian((*cond.shape[:-1], motion_dim), cond, generator)  # x_T: (B, N, K)
+    x = initial_noise((*cond.shape[:-1], motion_dim), cond, generator, config.noise_scale)  # x_T: (B, N, K)
     for k, kind in zip(reversed(range(spaced.num_steps)), plan):
         t = model_timesteps(spaced, k, x)  # (B,) original indices
         if kind is StepKind.pmr:

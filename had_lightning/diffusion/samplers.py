@@ -82,6 +82,14 @@ def gaussian(shape: tuple[int, ...], like: Tensor, generator: Generators) -> Ten
     return z.to(device=like.device, dtype=like.dtype)
 
 
+def initial_noise(shape: tuple[int, ...], like: Tensor, generator: Generators, scale: float = 1.0) -> Tensor:
+    """x_T ~ N(0, scale² I) of ``shape`` (``gaussian``'s draw, scaled). The draw is taken
+    whatever ``scale`` (0 too), so the steps after it see the same noise stream; ``scale`` = 1
+    is ``gaussian`` itself, bit for bit."""
+    z = gaussian(shape, like, generator)
+    return z if scale == 1.0 else z * scale
+
+
 def model_timesteps(schedule: NoiseSchedule, k: int, like: Tensor) -> Tensor:
     """(B,) long: the original training index of local step k, for every sample of ``like``."""
     return torch.full((like.shape[0],), int(schedule.timesteps[k]), dtype=torch.long, device=like.device)
@@ -122,13 +130,14 @@ def reverse_step(kind: SamplerKind, schedule: NoiseSchedule, x_t: Tensor, x0_hat
 
 def sample_loop(denoiser: Denoiser, cond: Tensor, schedule: NoiseSchedule, generator: Generators, *,
                 motion_dim: int, kind: SamplerKind = SamplerKind.ancestral, eta: float = 0.0,
-                known: KnownRows | None = None) -> Tensor:
-    """x_T ~ N(0, I) of shape (B, N, motion_dim), then R = schedule.num_steps reverse steps.
+                known: KnownRows | None = None, noise_scale: float = 1.0) -> Tensor:
+    """x_T ~ N(0, noise_scale² I) of shape (B, N, motion_dim), then R = schedule.num_steps reverse steps.
 
     ``schedule`` is already respaced (NoiseSchedule.respace); returns x_0: (B, N, motion_dim).
     ``known``: frames to inpaint around (:class:`KnownRows`); None: the plain sampler.
+    ``noise_scale``: x_T's only (the steps' posterior noise is the schedule's).
     """
-    x = gaussian((*cond.shape[:-1], motion_dim), cond, generator)  # (B, N, K)
+    x = initial_noise((*cond.shape[:-1], motion_dim), cond, generator, noise_scale)  # (B, N, K)
     for k in reversed(range(schedule.num_steps)):
         x0_hat = replace_known(denoiser(x, model_timesteps(schedule, k, x), cond), known)  # (B, N, K)
         x = reverse_step(kind, schedule, x, x0_hat, k, generator, eta)

@@ -99,11 +99,14 @@ def predict_sequences(
     sequences: Sequence[EvalSequence],
     window: int = DEFAULT_WINDOW,
     batch_size: int = DEFAULT_BATCH_SIZE,
+    row_shape: tuple[int, ...] = (MOTION_DIM,),
 ) -> list[torch.Tensor]:
-    """Run ``predictor`` over every window of every sequence; -> [(T_i, 132)] in order.
+    """Run ``predictor`` over every window of every sequence; -> [(T_i, *row_shape)] in order.
 
     The sparse windows are given in the sequences' dtype and device; a predictor that
-    lives elsewhere moves them itself. Runs under ``torch.no_grad``.
+    lives elsewhere moves them itself. Runs under ``torch.no_grad``. ``row_shape``: what the
+    predictor gives per frame, (B, N, *row_shape) a batch: (132,) a pose, (K, 132) K samples
+    (``spread``).
     """
     plan = [(i, w) for i, seq in enumerate(sequences) for w in make_windows(int(seq.sparse.shape[0]), window)]
     pieces: list[list[torch.Tensor]] = [[] for _ in sequences]
@@ -114,7 +117,7 @@ def predict_sequences(
                 sequences[i].sparse[w.frame_indices(window, sequences[i].sparse.device)] for i, w in chunk
             ])  # (B, N, 54)
             output = predictor(batch)
-            if output.shape != (len(chunk), window, MOTION_DIM):
+            if output.shape != (len(chunk), window, *row_shape):
                 raise ValueError(f"predictor returned {tuple(output.shape)} for input {tuple(batch.shape)}")
             for (i, w), rows in zip(chunk, output):
                 pieces[i].append(rows[w.keep_from :])  # (kept, 132)

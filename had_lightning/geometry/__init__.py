@@ -10,6 +10,7 @@ from .rotations import (
     matrix_to_axis_angle,
     matrix_to_quaternion,
     matrix_to_rot6d,
+    mean_rot6d,
     quaternion_to_matrix,
     rot6d_to_axis_angle,
     rot6d_to_matrix,

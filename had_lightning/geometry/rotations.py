@@ -30,6 +30,12 @@ def rot6d_to_matrix(rot6d: torch.Tensor) -> torch.Tensor:
     return roma.special_gramschmidt(two_columns)
 
 
+def mean_rot6d(rot6d: torch.Tensor, dim: int = 0) -> torch.Tensor:
+    """(..., K, ..., 6) -> (..., 6): the mean of K 6D vectors along ``dim``, made a rotation
+    again (Gram-Schmidt, as :func:`rot6d_to_matrix`, then :func:`matrix_to_rot6d`)."""
+    return matrix_to_rot6d(rot6d_to_matrix(rot6d.mean(dim=dim)))
+
+
 def rot6d_to_matrix_unnormalised(rot6d: torch.Tensor) -> torch.Tensor:
     """(..., 6) -> (..., 3, 3) as columns ``a, b, a x b`` with no re-orthonormalisation.
 

@@ -19,7 +19,8 @@ This package owns the path from a checkpoint to poses, one implementation of eac
 * ``backends``: what runs the denoisers (``Backend``: eager, compiled, onnxruntime, auto);
 * ``predictors``: ``predictor(model, name, ...)``, sparse (B, N, 54) -> real 6D (B, N, 132),
   the one predictor that evaluation, the apps and the benchmarks call (a diffusion model's
-  also inpaints around known rows: ``known_rot6d``, ``known_mask``);
+  also inpaints around known rows: ``known_rot6d``, ``known_mask``, and averages
+  ``sampler.samples`` samples); ``sample_predictor``: those samples themselves;
 * ``onnx_export``: the networks and the unrolled sampler as ONNX files, and the step recipe.
 
 It may import ``config``, ``data``, ``diffusion``, ``geometry`` and ``models`` (and anything on
@@ -31,13 +32,16 @@ or ``sweeps`` (``tests/test_layers.py`` holds the floors).
 from .backends import Backend, OrtDenoiser, ort_denoisers, resolve, sampler_denoisers
 from .denoisers import Denoiser, InferencePrecision, inference_network, torch_denoisers, x0_denoiser
 from .networks import DIFFUSION_METHODS, Model, build_networks, check_method, default_method, is_diffusion, method_names
-from .plan import NoiseMode, fixed_generators, noise_generators, plan_record, sampling_plan, window_generators, with_steps
-from .predictors import CannotInpaint, Predictor, batch_predictor, frame_predictor, predictor
+from .plan import (NoiseMode, fixed_generators, noise_generators, plan_record, sample_generators, sampling_plan,
+                   window_generators, with_steps)
+from .predictors import (CannotInpaint, Predictor, SamplePredictor, batch_predictor, frame_predictor, mean_of_samples,
+                         predictor, sample_predictor)
 from .model import TrainedModel, load_model, run_cache
 
 __all__ = [
     "DIFFUSION_METHODS", "Backend", "CannotInpaint", "TrainedModel", "load_model", "run_cache", "Denoiser", "InferencePrecision", "Model", "NoiseMode", "OrtDenoiser", "Predictor",
     "batch_predictor", "build_networks", "check_method", "default_method", "fixed_generators", "frame_predictor",
-    "inference_network", "is_diffusion", "method_names", "noise_generators", "ort_denoisers", "plan_record", "predictor", "resolve",
-    "sampler_denoisers", "sampling_plan", "torch_denoisers", "window_generators", "with_steps", "x0_denoiser",
+    "inference_network", "is_diffusion", "mean_of_samples", "method_names", "noise_generators", "ort_denoisers", "plan_record",
+    "predictor", "resolve", "SamplePredictor", "sample_generators", "sample_predictor", "sampler_denoisers",
+    "sampling_plan", "torch_denoisers", "window_generators", "with_steps", "x0_denoiser",
 ]

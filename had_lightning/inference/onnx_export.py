@@ -121,9 +121,17 @@ class UnrolledSampler(nn.Module):
         return x * self.std + self.mean
 
 
+def _one_plain_sample(config: SamplerConfig) -> SamplerConfig:
+    """``config`` if it is one sample from x_T ~ N(0, I), what the exported loop runs; else ValueError."""
+    if config.noise_scale != 1.0 or config.samples != 1:
+        raise ValueError(f"the exported sampler draws one sample from x_T ~ N(0, I), not sampler.samples="
+                         f"{config.samples}, sampler.noise_scale={config.noise_scale:g}")
+    return config
+
+
 def unrolled_sampler(module: Model, method: str) -> UnrolledSampler:
     """The sampler ``predictor(module, method)`` runs, unrolled (diffusion methods)."""
-    _, config = sampling_plan(module, method)
+    config = _one_plain_sample(sampling_plan(module, method)[1])
     if method in ("had", "pmr_only", "amr_only"):
         nets = {"ap": X0Denoiser(module.networks["han_ap"]), "sp": X0Denoiser(module.networks["han_sp"])}
     else:
@@ -134,7 +142,7 @@ def unrolled_sampler(module: Model, method: str) -> UnrolledSampler:
 
 def sampler_recipe(module: Model, method: str, files: dict[str, str]) -> dict:
     """The step-by-step JSON recipe (module doc) for running the denoiser files yourself."""
-    _, config = sampling_plan(module, method)
+    config = _one_plain_sample(sampling_plan(module, method)[1])
     mask = module.upper_mask.bool()
     return {
         "method": method,

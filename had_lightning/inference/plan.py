@@ -35,14 +35,15 @@ def sampling_plan(model: Model, name: str, sampler: SamplerConfig | None = None)
 
 def plan_record(model: Model, name: str) -> dict:
     """What method ``name`` runs, as a results file records it: the denoisers, the phases,
-    R, the sampler kind and each step in order (e.g. pmr, pmr, ap, sp, ...); a regression
-    network is one forward pass."""
+    R, the sampler kind, x_T's scale, the samples averaged per window (K) and each step in
+    order (e.g. pmr, pmr, ap, sp, ...); a regression network is one forward pass."""
     if not is_diffusion(model):
         return {"network": name, "sampled": False}
     denoisers, sampler = sampling_plan(model, name)
     return {"denoisers": denoisers, "phases": PhasePlan(sampler.phases).value, "steps": sampler.steps,
             "pmr_share": sampler.pmr_share, "kind": str(getattr(sampler.kind, "value", sampler.kind)),
-            "eta": sampler.eta, "step_plan": [s.value for s in step_plan(sampler)]}
+            "eta": sampler.eta, "noise_scale": sampler.noise_scale, "samples": sampler.samples,
+            "step_plan": [s.value for s in step_plan(sampler)]}
 
 
 def with_steps(model: Model, steps: int | None) -> SamplerConfig:
@@ -74,3 +75,20 @@ def noise_generators(noise: NoiseMode | str, sparse: torch.Tensor, seed: int) ->
     if NoiseMode(noise) is NoiseMode.per_window:
         return window_generators(sparse, seed)
     return fixed_generators(sparse.shape[0], seed)
+
+
+def sample_generators(generators: list[torch.Generator], samples: int) -> list[list[torch.Generator]]:
+    """The generators of each of K = ``samples`` samples of a batch, sample by sample.
+
+    Sample 0 draws from ``generators`` themselves (K = 1 is the single sample, bit for bit);
+    sample k > 0 of a window from a generator seeded by that window's seed and k. So every
+    sample's noise is its own and reproducible, whatever the batch, and the first K samples
+    of a larger K are the same ones (K = 1, 2, 4, 8 are nested). ``generators`` must be fresh
+    (``noise_generators``): the seed is read with ``initial_seed``.
+    """
+    out = [list(generators)]
+    for k in range(1, samples):
+        out.append([torch.Generator(device=g.device).manual_seed(zlib.crc32(f"sample {k}".encode(),
+                                                                            g.initial_seed() & 0xFFFFFFFF))
+                    for g in generators])
+    return out

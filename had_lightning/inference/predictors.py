@@ -15,14 +15,16 @@ from typing import Callable
 import torch
 
 from ..diffusion import KnownRows, SamplerConfig, composite_sample
-from ..geometry import MOTION_DIM
+from ..geometry import MOTION_DIM, NUM_JOINTS, ROT6D_DIM, mean_rot6d
 from .backends import Backend, resolve, sampler_denoisers
 from .denoisers import InferencePrecision, inference_network
 from .networks import Model, is_diffusion
-from .plan import NoiseMode, noise_generators, with_steps
+from .plan import NoiseMode, noise_generators, sample_generators, with_steps
 
 #: sparse (B, N, 54) -> real 6D (B, N, 132); keywords ``known_rot6d``, ``known_mask`` (diffusion only).
 Predictor = Callable[..., torch.Tensor]
+#: sparse (B, N, 54) -> K samples in real 6D (K, B, N, 132); the same keywords.
+SamplePredictor = Callable[..., torch.Tensor]
 
 
 class CannotInpaint(ValueError):
@@ -43,6 +45,11 @@ def predictor(model: Model, name: str, sampler: SamplerConfig | None = None, see
     networks (``compiled``: ``torch.compile``, once per model and network and once more per
     new batch size; ``onnxruntime``: the diffusion networks only, fp32; a regressor then runs
     eager). The defaults give the fp32 numbers every table is computed with.
+
+    ``sampler.samples`` = K > 1: K samples per window (each its own noise,
+    ``plan.sample_generators``), drawn in one batch of K·B windows (K x the network calls),
+    and their mean in 6D with each joint made a rotation again (:func:`mean_of_samples`);
+    K = 1 is the single sample. A regressor ignores K and ``sampler.noise_scale``.
 
     The returned predictor's keywords ``known_rot6d`` (B, N, 132) real 6D and ``known_mask``
     (B, N) or (N,) bool give a diffusion model frames to inpaint around (``diffusion.KnownRows``,
@@ -67,21 +74,64 @@ def predictor(model: Model, name: str, sampler: SamplerConfig | None = None, see
 
         return predict_direct
 
-    denoisers, sampler = sampler_denoisers(model, name, sampler, backend=backend, precision=precision)
+    draw = _sampler(model, name, sampler, seed, noise, precision, backend)
 
     def predict(sparse: torch.Tensor, known_rot6d: torch.Tensor | None = None,
                 known_mask: torch.Tensor | None = None) -> torch.Tensor:
+        samples = draw(sparse, known_rot6d, known_mask)  # (K, B, N, 132)
+        return samples[0] if samples.shape[0] == 1 else mean_of_samples(samples)
+
+    return predict
+
+
+def mean_of_samples(samples: torch.Tensor) -> torch.Tensor:
+    """(K, ..., 132) real 6D samples -> (..., 132): their mean in 6D, each joint's made a
+    rotation again (``geometry.mean_rot6d``: Gram-Schmidt, then ``matrix_to_rot6d``)."""
+    joints = samples.unflatten(-1, (NUM_JOINTS, ROT6D_DIM))  # (K, ..., 22, 6)
+    return mean_rot6d(joints, dim=0).flatten(-2)  # (..., 132)
+
+
+def sample_predictor(model: Model, name: str, sampler: SamplerConfig | None = None, seed: int | None = None, *,
+                     noise: NoiseMode | str = NoiseMode.per_window,
+                     precision: InferencePrecision | str = InferencePrecision.fp32,
+                     backend: Backend | str = Backend.eager) -> SamplePredictor:
+    """sparse (B, N, 54) -> the K = ``sampler.samples`` samples (K, B, N, 132) in real 6D that
+    :func:`predictor` (same options) averages: sample 0 is K = 1's output bit for bit, and its
+    mean (:func:`mean_of_samples`) is the predictor's for K > 1. Diffusion methods only (a
+    regressor gives one deterministic pose: ValueError). Keywords as :func:`predictor`'s."""
+    if not is_diffusion(model):
+        raise ValueError(f"{name} regresses each window in one pass: it draws no samples")
+    return _sampler(model, name, sampler or model.cfg.sampler, model.cfg.eval.seed if seed is None else seed,
+                    noise, precision, resolve(backend))
+
+
+def _sampler(model: Model, name: str, sampler: SamplerConfig, seed: int, noise: NoiseMode | str,
+             precision: InferencePrecision | str, backend: Backend) -> SamplePredictor:
+    """The K samples of a window in one batch of K·B windows, noise per sample (``plan.sample_generators``)."""
+    denoisers, sampler = sampler_denoisers(model, name, sampler, backend=backend, precision=precision)
+    k = int(sampler.samples)
+
+    def draw(sparse: torch.Tensor, known_rot6d: torch.Tensor | None = None,
+             known_mask: torch.Tensor | None = None) -> torch.Tensor:
+        batch = sparse.shape[0]
         with torch.inference_mode():
             sparse = sparse.to(model.device)
+            per_sample = sample_generators(noise_generators(noise, sparse, seed), k)  # K lists of B
+            generators = [g for sample in per_sample for g in sample]  # K·B, sample-major
+            cond = sparse if k == 1 else sparse.repeat(k, 1, 1)  # (K·B, N, 54), sample-major
             known = None
             if known_rot6d is not None:
                 normalised = (known_rot6d.to(device=model.device, dtype=model.mean.dtype) - model.mean) / model.std
-                known = KnownRows(normalised, known_mask.to(model.device))  # (B, N, 132), (B, N) or (N,)
-            x0 = composite_sample(denoisers, sparse, model.schedule, sampler, noise_generators(noise, sparse, seed),
-                                  motion_dim=MOTION_DIM, upper_mask=model.upper_mask, known=known)  # (B, N, 132) normalised
-        return x0 * model.std + model.mean  # outside inference mode: a normal tensor
+                mask = known_mask.to(model.device)  # (B, N) or (N,)
+                if k > 1:
+                    normalised = normalised.repeat(k, 1, 1)
+                    mask = mask.repeat(k, 1) if mask.dim() == 2 else mask
+                known = KnownRows(normalised, mask)  # (K·B, N, 132), (K·B, N) or (N,)
+            x0 = composite_sample(denoisers, cond, model.schedule, sampler, generators, motion_dim=MOTION_DIM,
+                                  upper_mask=model.upper_mask, known=known)  # (K·B, N, 132) normalised
+        return (x0 * model.std + model.mean).unflatten(0, (k, batch))  # outside inference mode: a normal tensor
 
-    return predict
+    return draw
 
 
 def batch_predictor(model: Model, method: str, steps: int | None, backend: Backend | str = Backend.eager,

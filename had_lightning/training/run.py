@@ -28,8 +28,8 @@ import torch
 import yaml
 from lightning.pytorch.callbacks import ModelCheckpoint
 
-from ..config import (ConfigError, ExperimentConfig, LoggerKind, apply_overrides, from_container, portable,
-                      to_container, to_yaml, validate)
+from ..config import (EVAL_OVERRIDE_GROUPS, ConfigError, ExperimentConfig, LoggerKind,  # noqa: F401 (re-exported)
+                      from_container, portable, to_container, to_yaml, validate, with_eval_overrides)
 from .. import inference, provenance
 from ..data.cache import load_manifest, prepare
 from ..data.dataset import MotionCache
@@ -303,19 +303,6 @@ def load_module(checkpoint: str | Path) -> MotionModule:
 
 
 # ---- test ----------------------------------------------------------------------------
-
-#: Config groups an evaluation may change on a trained module: how it is sampled and scored.
-EVAL_OVERRIDE_GROUPS = ("sampler", "eval")
-
-
-def with_eval_overrides(cfg: ExperimentConfig, overrides: list[str]) -> ExperimentConfig:
-    """``cfg`` with ``sampler.*`` / ``eval.*`` overrides (Tables 3 and 4: no retraining)."""
-    for item in overrides:
-        if item.split("=", 1)[0].split(".", 1)[0] not in EVAL_OVERRIDE_GROUPS:
-            raise ConfigError(f"config error: {item!r}: an evaluation can only change "
-                              f"{', '.join(g + '.*' for g in EVAL_OVERRIDE_GROUPS)} (the rest needs a new fit)")
-    return apply_overrides(cfg, overrides)
-
 
 def _usable_cache(cache_dir: str | None, cfg: ExperimentConfig) -> Path:
     """The cache to evaluate on: the one asked for (it must exist), else the run's own (its

@@ -24,6 +24,7 @@ from pathlib import Path
 import torch
 
 from ..config import ConfigError
+from ..diffusion import SamplerConfig
 
 SIDECAR = "scored_on.json"
 _HEADER = re.compile(r"^(\d+) (\S+) takes of (.+)$")
@@ -98,10 +99,14 @@ class ScoredOn:
             out.append(f"other takes ({_count(new.takes)}, the table's {_count(self.takes)})")
         if self.rows != new.rows:
             out.append(f"other rows ({', '.join(new.rows)}; the table's {', '.join(self.rows)})")
-        changed = sorted(k for k in set(self.sampler) | set(new.sampler) if self.sampler.get(k) != new.sampler.get(k))
+        # A key a table's sampler lacks was added later (sampler.samples, .noise_scale): it meant the default.
+        defaults = asdict(SamplerConfig())
+        old, now = ({k: d.get(k, defaults.get(k)) for k in set(self.sampler) | set(new.sampler)}
+                    for d in (self.sampler, new.sampler))
+        changed = sorted(k for k in old if old[k] != now[k])
         if changed:
             out.append("other sampler settings (" + ", ".join(
-                f"sampler.{k}={new.sampler.get(k)}, the table's {self.sampler.get(k)}" for k in changed) + ")")
+                f"sampler.{k}={now[k]}, the table's {old[k]}" for k in changed) + ")")
         if self.eval_seed != new.eval_seed:
             out.append(f"another eval.seed ({new.eval_seed}, the table's {self.eval_seed})")
         return out
