@@ -1,5 +1,6 @@
 # Table 5 on this data as one sweep (issue 22): every method, 2 seeds, the same budget, on
-# three folds, with and without the training-crop augmentation (configs/augment/full.yaml):
+# three folds, plain, with the training-crop augmentation (configs/augment/full.yaml) and with
+# the wrists' FK loss term (configs/remedy/hands.yaml):
 #   bandai2_to_cmu  train on bandai2 (3.5 h; walks, runs, turns, waves, raised hands), test on
 #                   the 8 CMU test takes (another studio, other motion)
 #   cmu_to_bandai2  train on CMU (24 min), test on bandai2's 286 test clips
@@ -8,11 +9,11 @@
 # 1024 steps a trial (16 epochs of 64 crops of 196 frames), seeds 0 and 1. CPU sizes: HAD as
 # `make fit`, AGRoL 6 x 256 at batch 64 (as results/cross), AGRoL-MLP and AvatarPoser as
 # their experiments. Each fold has its own cache (prepared on first use).
-# Cost here (2 cores): ~20 min a HAD trial, ~10 min an AGRoL one: the 48 trials are ~10 h,
-# so run it in parts (--only fold=cmu_to_bandai2 --only method=had,agrol), resuming across
-# sessions (a killed trial resumes from its last.ckpt). Not run as a sweep yet: the HAD and
-# AGRoL cells of the cmu_to_bandai2 fold were trained by hand with the same overrides
-# (runs/remedies, RESULTS.md "Remedies for new motion").
+# Cost here (2 cores): ~20-30 min a HAD trial, ~10 min an AGRoL one: the 72 trials are ~15 h,
+# so run it in parts (--only recipe=plain --only fold=bandai2_to_cmu,cmu_subjects), resuming
+# across sessions (a killed trial resumes from its last.ckpt). The HAD and AGRoL cells of the
+# cmu_to_bandai2 fold were also trained by hand with the same overrides (runs/remedies,
+# RESULTS.md "Remedies for new motion"), in fit's two processes (a trial trains in one).
 name: table5_folds
 kind: train
 table: table5
@@ -35,3 +36,6 @@ space:
     plain: []
     augmented: [data.augment.mirror=0.5, data.augment.yaw=true, data.augment.scale=0.1, data.augment.time_warp=0.2,
                 data.augment.tracker_noise_m=0.003, data.augment.tracker_noise_deg=1.0]
+    # configs/remedy/hands.yaml: the wrists' FK term (AvatarPoser's own FK loss has no such switch:
+    # its hands trial repeats its plain one; run --only method=had,agrol,agrol_mlp --only recipe=hands)
+    hands: [train.position_loss.hand_weight=10.0]
