@@ -155,15 +155,14 @@ def _spread(args: argparse.Namespace) -> int:
     if (bad := _threads(args)) is not None:
         print(f"error: {bad}", file=sys.stderr)
         return 2
+    from .apps.model import load_trained
     from .config import ConfigError, with_eval_overrides
     from .evaluation.spread import sample_spread, write_spread
-    from .inference import check_method, load_model, plan_record, run_cache, sample_predictor
-    from .inference.checkpoints import find_checkpoint, resolve_run
+    from .inference import check_method, plan_record, run_cache, sample_predictor
     from .paths import portable
 
     try:
-        ckpt = Path(args.ckpt) if args.ckpt else find_checkpoint(resolve_run(args.run))
-        model = load_model(ckpt)
+        model = load_trained(args.run, args.ckpt)
         model.cfg = with_eval_overrides(model.cfg, [*args.overrides, f"sampler.samples={args.samples}"])
         method = check_method(model, args.method)
         cache = run_cache(model, args.cache or model.cfg.data.cache_dir)

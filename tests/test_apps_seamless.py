@@ -23,9 +23,10 @@ from had_lightning.apps.blend import (
     overlapping_starts,
     window_weights,
 )
-from had_lightning.apps.inpaint import inpaint_starts
+from had_lightning.apps.inpaint import JOIN_STARTS
 from had_lightning.apps.reconstruct import reconstruct, tracking_from_mocap
 from had_lightning.apps.tracking_io import load_tracking
+from had_lightning.bench.sampling.join_seams import frame_jumps_cm, seam_metric, window_boundaries
 from had_lightning.geometry import Joint, axis_angle_to_matrix, geodesic_angle, matrix_to_rot6d, rot6d_to_matrix
 
 N = 196  # had_default's window
@@ -47,23 +48,16 @@ def _one_thread():
         yield
 
 
-def frame_jumps_cm(positions: torch.Tensor) -> torch.Tensor:
-    """(T, 22, 3) m -> (T - 1, 22) cm each joint moves from frame i to i + 1."""
-    return (positions[1:] - positions[:-1]).norm(dim=-1) * 100.0
-
-
 def boundaries(num_rows: int, overlap: int, join: Join = Join.blend) -> list[int]:
     """The frames where a window starts or ends inside the take (overlap 0: the protocol's seams)."""
     if overlap == 0:
         return list(range(N, num_rows, N))
-    starts = (inpaint_starts if join is Join.inpaint else overlapping_starts)(num_rows, N, overlap)
-    return sorted(set(starts[1:] + [s + N for s in starts[:-1]]))
+    return window_boundaries(JOIN_STARTS[join](num_rows, N, overlap), N)
 
 
 def worst_boundary_and_p99(positions: torch.Tensor, overlap: int, join: Join = Join.blend) -> tuple[float, float]:
-    jumps = frame_jumps_cm(positions).max(dim=-1).values  # (T - 1,) the largest joint's jump
-    worst = max(float(jumps[b - 1]) for b in boundaries(positions.shape[0], overlap, join))
-    return worst, float(torch.quantile(jumps, 0.99))
+    """The largest joint's worst jump at a window boundary and the take's p99 of such jumps (cm)."""
+    return seam_metric(positions, boundaries(positions.shape[0], overlap, join))
 
 
 @pytest.fixture(scope="module")

@@ -25,7 +25,7 @@ from typing import Iterator
 import torch
 
 from ..geometry import MOTION_DIM
-from .blend import DEFAULT_JOIN, Join, RowReader
+from .blend import DEFAULT_JOIN, Join, RowReader, overlapping_starts
 
 
 def check_join(join: Join | str | None, diffusion: bool) -> Join:
@@ -50,6 +50,10 @@ def inpaint_starts(num_rows: int, window: int, overlap: int) -> list[int]:
     while starts[-1] + window < num_rows:
         starts.append(min(starts[-1] + window - overlap, num_rows - window))
     return starts
+
+
+#: Join -> (num_rows, window, overlap) -> the first row of every window it samples.
+JOIN_STARTS = {Join.blend: overlapping_starts, Join.inpaint: inpaint_starts}
 
 
 def inpainted_pieces(predictor, read_rows: RowReader, num_rows: int, window: int, overlap: int

@@ -100,35 +100,39 @@ class MotionModule(L.LightningModule):
             else:
                 losses[name] = diffusion_loss(kind, out, x0)
                 final = out
-            losses.update(self._position_terms(name, final * self.std + self.mean, batch))
+            losses.update(self._position_terms(name, final, batch, normalised=True))
         return losses
 
-    def _position_terms(self, name: str, rot6d: torch.Tensor, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        """``train.position_loss``'s terms for a predicted real 6D (B, N, 132): FK through
-        the crop's skeleton, head on the true head (as evaluation places it), in fp32."""
+    def _position_terms(self, name: str, pred: torch.Tensor, batch: dict[str, torch.Tensor],
+                        normalised: bool = False) -> dict[str, torch.Tensor]:
+        """``train.position_loss``'s terms for a predicted 6D (B, N, 132), real or (``normalised``)
+        in the diffusion networks' space: FK through the crop's skeleton, head on the true head
+        (as evaluation places it), in fp32."""
         cfg = self.cfg.train.position_loss
         if not cfg.enabled:
             return {}
+        rot6d = pred * self.std + self.mean if normalised else pred
         gt = batch["positions"].float()  # (B, N, 22, 3)
         # An augmented crop (data.augment.scale) brings its own body: (B, 22, 3).
         offsets = batch["offsets"][:, None].float() if "offsets" in batch else self.offsets
-        terms = self.__dict__.setdefault("_posed_terms", {})
-        if "call" not in terms:  # FK's 22 small steps: compiled with the networks (0.57x the eager time)
-            terms["call"] = torch.compile(_posed_terms, dynamic=False) if self.cfg.train.compile else _posed_terms
+        posed_terms = self._compiled("position terms", _posed_terms)  # FK's 22 small steps: 0.57x compiled
         with torch.autocast(self.device.type, enabled=False):
-            return {f"{name}/{term}": value for term, value in terms["call"](cfg, rot6d.float(), offsets, gt).items()}
+            return {f"{name}/{term}": value for term, value in posed_terms(cfg, rot6d.float(), offsets, gt).items()}
 
     def _training_call(self, name: str) -> Callable:
-        """``networks[name]`` as training calls it: eager, or with ``train.compile`` its
-        ``torch.compile``d twin (made once; a plain dict, so not a submodule: the state_dict
-        and checkpoints stay those of the eager networks, and evaluation stays eager)."""
-        net = self.networks[name]
+        """``networks[name]`` as training calls it (:meth:`_compiled`; evaluation stays eager)."""
+        return self._compiled(name, self.networks[name])
+
+    def _compiled(self, key: str, fn: Callable) -> Callable:
+        """``fn`` itself, or with ``train.compile`` its ``torch.compile``d twin, made once per
+        ``key`` (a plain dict, so not a submodule: the state_dict and checkpoints stay those of
+        the eager networks)."""
         if not self.cfg.train.compile:
-            return net
+            return fn
         compiled = self.__dict__.setdefault("_compiled_for_training", {})
-        if name not in compiled:
-            compiled[name] = torch.compile(net, dynamic=False)
-        return compiled[name]
+        if key not in compiled:
+            compiled[key] = torch.compile(fn, dynamic=False)
+        return compiled[key]
 
     def _regression_losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         (name, _), = self.networks.items()

@@ -56,10 +56,15 @@ def window_boundaries(starts: list[int], window: int) -> list[int]:
     return sorted(set(starts[1:] + [s + window for s in starts[:-1]]))
 
 
+def frame_jumps_cm(positions: torch.Tensor) -> torch.Tensor:
+    """(T, 22, 3) m -> (T - 1, 22) cm each joint moves from frame i to i + 1."""
+    return (positions[1:] - positions[:-1]).norm(dim=-1) * 100.0
+
+
 def seam_metric(positions: torch.Tensor, boundaries: list[int]) -> tuple[float, float]:
     """(T, 22, 3) m -> (worst boundary jump, 99th percentile of the per-frame jumps), cm, of the
     largest joint's jump from one frame to the next."""
-    jumps = (positions[1:] - positions[:-1]).norm(dim=-1).max(dim=-1).values * 100.0  # (T - 1,)
+    jumps = frame_jumps_cm(positions).max(dim=-1).values  # (T - 1,)
     return max(float(jumps[b - 1]) for b in boundaries), float(torch.quantile(jumps, 0.99))
 
 
@@ -74,8 +79,8 @@ def _bandai2(mocap_root: Path, folder: Path) -> Path | None:
 def join_study(run: str = "had_default", rounds: int = 3, mocap_root: str | Path | None = None) -> dict:
     """{take: {join: asdict(JoinSeams)}, take + "_inpaint_vs_blend_cost": s/frame ratio} for the
     salsa example and the bandai2 clip (skipped, with a note, where the mocap data is missing)."""
-    from ...apps.blend import Join, check_overlap, overlapping_starts
-    from ...apps.inpaint import inpaint_starts
+    from ...apps.blend import Join, check_overlap
+    from ...apps.inpaint import JOIN_STARTS
     from ...apps.model import load_pretrained
     from ...apps.reconstruct import reconstruct, tracking_from_mocap
     from ...apps.tracking_io import load_tracking
@@ -84,7 +89,6 @@ def join_study(run: str = "had_default", rounds: int = 3, mocap_root: str | Path
     module = load_pretrained(run)
     window = int(module.cfg.data.window)
     overlap = check_overlap(None, window)
-    plans = {Join.blend: overlapping_starts, Join.inpaint: inpaint_starts}
     result: dict = {"run": run, "window": window, "overlap": overlap, "threads": 1, "rounds": rounds}
     with tempfile.TemporaryDirectory(prefix="had_joins_") as tmp, torch_threads(1):
         takes = {"salsa": (load_tracking(SALSA), None)}
@@ -99,12 +103,11 @@ def join_study(run: str = "had_default", rounds: int = 3, mocap_root: str | Path
                                   rounds=rounds)
             entry = {}
             for join, body in recon.items():
-                starts = plans[join](body.num_frames, window, overlap)
+                starts = JOIN_STARTS[join](body.num_frames, window, overlap)
                 worst, p99 = seam_metric(body.positions, window_boundaries(starts, window))
-                wrist = (body.positions[SEAM_FRAME, Joint.r_wrist] - body.positions[SEAM_FRAME - 1, Joint.r_wrist])
                 entry[join.value] = asdict(JoinSeams(
                     worst_boundary_cm=worst, p99_cm=p99, boundary_over_p99=worst / p99,
-                    wrist_jump_196_cm=float(wrist.norm()) * 100.0,
+                    wrist_jump_196_cm=float(frame_jumps_cm(body.positions)[SEAM_FRAME - 1, Joint.r_wrist]),
                     mpjpe_cm=None if truth is None else float(body.errors_cm().mean()),
                     s_per_frame=timings[join.value].median / body.num_frames, windows=len(starts)))
             entry["frames"] = recon[Join.blend].num_frames
