@@ -115,7 +115,7 @@ class MotionModule(L.LightningModule):
         gt = batch["positions"].float()  # (B, N, 22, 3)
         # An augmented crop (data.augment.scale) brings its own body: (B, 22, 3).
         offsets = batch["offsets"][:, None].float() if "offsets" in batch else self.offsets
-        posed_terms = self._compiled("position terms", _posed_terms)  # FK's 22 small steps: 0.57x compiled
+        posed_terms = self._compiled("position terms", _posed_terms)  # FK's 22 small steps, fused
         with torch.autocast(self.device.type, enabled=False):
             return {f"{name}/{term}": value for term, value in posed_terms(cfg, rot6d.float(), offsets, gt).items()}
 
