@@ -71,3 +71,45 @@ def test_a_resumed_fit_logs_each_step_once(prepared_cache, tmp_path):
     resumed_epoch = {s for s, k, _ in want if k.endswith("_epoch") and s >= 6}
     assert sorted(c for c in got if c[0] not in resumed_epoch or not c[1].endswith("_epoch")) == \
         sorted(c for c in want if c[0] not in resumed_epoch or not c[1].endswith("_epoch"))
+
+
+def _write_log(path: Path, rows: list[dict[str, str]]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=sorted({k for row in rows for k in row}))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def test_only_rank_zero_trims_and_writes_the_log(tmp_path, monkeypatch):
+    """A 2-process fit's second process must not touch logs/metrics.csv: its writer trimming the
+    file beside rank 0's killed a resumed DDP fit ("dict contains fields not in fieldnames")."""
+    from lightning.pytorch.utilities.rank_zero import rank_zero_only
+
+    from had_lightning.training.resume import HistoryCSVLogger
+
+    log = tmp_path / "logs" / "metrics.csv"
+    _write_log(log, [{"epoch": "0", "step": "3", "train/loss_step": "1.0"},
+                     {"epoch": "0", "step": "9", "train/loss_step": "0.5", "val/had/mpjpe": "4.0"}])
+    before = log.read_text()
+    monkeypatch.setattr(rank_zero_only, "rank", 1)
+    HistoryCSVLogger(save_dir=str(tmp_path), name="logs", version="", keep_until_step=5).experiment.log_metrics({"x": 1.0})
+    assert log.read_text() == before
+    monkeypatch.setattr(rank_zero_only, "rank", 0)
+    HistoryCSVLogger(save_dir=str(tmp_path), name="logs", version="", keep_until_step=5).experiment
+    assert [r["step"] for r in csv.DictReader(open(log, newline=""))] == ["3"]  # rank 0 trims: step 9 is trained again
+
+
+def test_a_new_column_keeps_the_file_columns_this_writer_has_not_logged(tmp_path):
+    """The header rewrite on a new column keeps the file's own columns (Lightning's rewrites with
+    the writer's keys alone, and a row of the file with another column fails the write)."""
+    from had_lightning.training.resume import HistoryCSVLogger
+
+    log = tmp_path / "logs" / "metrics.csv"
+    _write_log(log, [{"epoch": "0", "step": "3", "train/loss_step": "1.0", "val/had/mpjpe": "4.0"}])
+    writer = HistoryCSVLogger(save_dir=str(tmp_path), name="logs", version="", keep_until_step=5).experiment
+    writer.metrics_keys = ["epoch", "step", "train/loss_step"]  # a writer that knows fewer columns than the file
+    writer.log_metrics({"epoch": 0, "train/loss_step": 0.9, "train/hand_step": 0.1}, step=5)
+    writer.save()
+    rows = list(csv.DictReader(open(log, newline="")))
+    assert [(r["step"], r["val/had/mpjpe"], r["train/hand_step"]) for r in rows] == [("3", "4.0", ""), ("5", "", "0.1")]

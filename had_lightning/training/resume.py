@@ -26,6 +26,7 @@ import torch
 from lightning.pytorch.callbacks import Checkpoint
 from lightning.pytorch.loggers import CSVLogger
 from lightning.pytorch.loggers.csv_logs import ExperimentWriter
+from lightning.pytorch.loggers.logger import rank_zero_experiment
 from torch.utils.data import DataLoader, Sampler
 
 from ..inference.checkpoints import LAST
@@ -211,15 +212,32 @@ class _HistoryWriter(ExperimentWriter):
             writer.writerows(rows)
         self.metrics_keys = fields
 
+    def _rewrite_with_new_header(self, fieldnames: list[str]) -> None:
+        """Lightning's rewrite, with the file's own columns kept in the header too: a row it holds
+        is never dropped for a column this writer has not logged (yet)."""
+        with open(self.metrics_file_path, newline="") as f:
+            reader = csv.DictReader(f)
+            rows = list(reader)
+            self.metrics_keys = sorted(set(fieldnames) | set(reader.fieldnames or []))
+        with open(self.metrics_file_path, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=self.metrics_keys)
+            writer.writeheader()
+            writer.writerows(rows)
+
 
 class HistoryCSVLogger(CSVLogger):
-    """``CSVLogger`` into ``logs/metrics.csv`` that continues the file on a resume."""
+    """``CSVLogger`` into ``logs/metrics.csv`` that continues the file on a resume.
+
+    Only rank 0 writes (and trims) the file, as Lightning's own: the writer of a second DDP
+    process trimming it too raced rank 0's rows and killed a resumed 2-process fit.
+    """
 
     def __init__(self, save_dir: str, keep_until_step: int | None = None, **kwargs) -> None:
         super().__init__(save_dir=save_dir, **kwargs)
         self._keep_until_step = keep_until_step
 
     @property
+    @rank_zero_experiment
     def experiment(self) -> ExperimentWriter:
         if self._experiment is None:
             self._fs.makedirs(self.root_dir, exist_ok=True)
