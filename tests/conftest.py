@@ -231,8 +231,9 @@ SLOW: dict[str, str] = {
     "test_training.py::test_ddp_on_two_cpu_processes_matches_single_process": "48 s",
     "test_training.py::test_budget_checkpoints_equal_shorter_fits_and_log_training_time": "28 s",
     "test_training.py::test_resume_after_kill_mid_training_continues_from_the_saved_step": "15 s",
-    "test_resume_log.py": "18 s",
+    "test_resume_log.py::test_a_resumed_fit_logs_each_step_once": "18 s",
     "test_speedup.py::test_every_way_learns_the_same_from_the_same_samples": "123 s",
+    "test_speedup.py::test_the_position_term_cost_runs_the_term_in_its_way": "91 s",
     "test_schedule.py::test_paper_experiment_trains_steps_on_the_cpu_and_resumes": "74 s",
     "test_schedule.py::test_cooldown_branched_from_a_step_checkpoint_equals_a_fresh_run": "29 s",
     # bench --quick end to end (its module fixture), both methods' operating points in every

@@ -39,3 +39,14 @@ def test_a_methods_run_merges_into_bench_json_keeping_the_others():
     assert merged["training_speedup"] == {"had": 1.3, "agrol": 1.1}
     assert merged["training_speedup_setup"]["had"]["command"] == "new"
     assert merged["training_speedup_setup"]["agrol"]["command"] == "old"
+
+
+@pytest.mark.slow
+def test_the_position_term_cost_runs_the_term_in_its_way():
+    from had_lightning.bench.training.ways_of_running import POSITION_TERM_WAYS, position_term_cost
+
+    result = position_term_cost(load_config([], TINY), ["agrol"], steps=2, rounds=1)["position_term_cost"]["agrol"]
+    assert [w.hand_weight for w in POSITION_TERM_WAYS] == [0.0, 10.0]
+    assert result["step_ms"] > 0 and result["cost"] == pytest.approx(result["step_ms_hands"] / result["step_ms"])
+    # The same samples and weights: the loss with the term is the plain loss plus 10 x the wrists' error.
+    assert result["loss_hands"] > result["loss"] * 1.01

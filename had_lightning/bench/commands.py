@@ -31,11 +31,14 @@ def register(subparsers) -> None:
     bench.add_argument("--training-speedup", action="store_true",
                        help="only the training samples/s of each way of running (1 process, compiled, 2 DDP "
                             "processes), merged into --out (default bench.json) as training_ways/training_speedup")
+    bench.add_argument("--position-term-cost", action="store_true",
+                       help="only the step time of fit's default way with and without the wrists' FK loss term "
+                            "(configs/remedy/hands.yaml), merged into --out (default bench.json) as position_term_cost")
     bench.add_argument("--joins", action="store_true",
                        help="only the seam and cost of the two offline joins (blend, inpaint) of had_default on the "
                             "salsa example and a bandai2 clip (~1 min); with --out, merged into that file as 'joins'")
     bench.add_argument("--methods", default="had,agrol,agrol_mlp,avatarposer",
-                       help="with --training-speedup: the methods, comma-separated")
+                       help="with --training-speedup or --position-term-cost: the methods, comma-separated")
     bench.set_defaults(func=_bench)
 
 
@@ -53,7 +56,8 @@ def merge_training_speedup(bench: dict, result: dict) -> dict:
 
 
 def _training_speedup(args: argparse.Namespace) -> int:
-    """``bench --training-speedup``: bench.json's training_* keys, with this run's machine."""
+    """``bench --training-speedup`` (bench.json's training_* keys) or ``--position-term-cost``
+    (its position_term_cost), with this run's machine."""
     from ..config import Method, load_config
     from .training.ways_of_running import training_speedup
     from .suite import machine
@@ -67,6 +71,8 @@ def _training_speedup(args: argparse.Namespace) -> int:
     out = Path(args.out or "bench.json")
     command = "python -m had_lightning bench" + "".join(f" {a}" for a in sys.argv[2:])
     cfg = load_config([], ["train.compile=false"])  # each way sets its own
+    if args.position_term_cost:
+        return _position_term_cost(cfg, methods, out, command, machine())
     result = training_speedup(cfg, methods)
     result["training_speedup_setup"].update(command=command, machine=machine())
     for method, ways in result["training_ways"].items():
@@ -77,6 +83,21 @@ def _training_speedup(args: argparse.Namespace) -> int:
     merge_training_speedup(bench, result)
     out.write_text(json.dumps(bench, indent=1, allow_nan=False) + "\n")
     print(f"wrote training_ways and training_speedup into {out}")
+    return 0
+
+
+def _position_term_cost(cfg, methods, out: Path, command: str, machine: dict) -> int:
+    from .training.ways_of_running import position_term_cost
+
+    result = position_term_cost(cfg, [m for m in methods if m.value != "avatarposer"])  # its FK loss is its own
+    result["position_term_cost_setup"].update(command=command, machine=machine)
+    for method, cost in result["position_term_cost"].items():
+        print(f"{method:12s} {cost['step_ms']:7.0f} ms a step, {cost['step_ms_hands']:7.0f} ms with the wrists' "
+              f"term: x{cost['cost']:.2f}")
+    bench = json.loads(out.read_text()) if out.exists() else {}
+    bench.update(result)
+    out.write_text(json.dumps(bench, indent=1, allow_nan=False) + "\n")
+    print(f"wrote position_term_cost into {out}")
     return 0
 
 
@@ -105,7 +126,7 @@ def _bench(args: argparse.Namespace) -> int:
     if args.threads is not None and args.threads < 1:
         print(f"error: --threads {args.threads}: need a positive number of threads", file=sys.stderr)
         return 2
-    if args.training_speedup:
+    if args.training_speedup or args.position_term_cost:
         return _training_speedup(args)
     if args.joins:
         return _joins(args)

@@ -7,6 +7,10 @@ trains the same module from the same weights on the same fixed batch of ``batch`
 (each of W processes takes every W-th sample, as ``fit``'s loader does), with the module's
 own losses, precision, per-network clip and Adam.
 
+``POSITION_TERM_WAYS`` prices the wrists' FK loss term (``train.position_loss``,
+``configs/remedy/hands.yaml``) the same way: ``fit``'s default way with and without it (the
+module's stand-in skeleton: the FK's cost does not depend on the bone lengths).
+
 Each way's processes are started once and kept (compiling happens once); the parent then
 runs rounds, each way taking ``steps`` steps in turn, the order rotating, so a background
 job slows all alike. Idle ways wait on a pipe and use no CPU. Per way: samples/s (the median
@@ -34,6 +38,7 @@ class Way:
     processes: int
     threads: int  # per process; 0: torch's default (the cores)
     compile: bool
+    hand_weight: float = 0.0  # train.position_loss.hand_weight: the wrists' FK term (0: off)
 
 
 WAYS = (
@@ -43,6 +48,11 @@ WAYS = (
     Way("ddp2_compiled", 2, 1, True),  # `fit`'s default on a 2-core CPU (trainer.devices=auto, train.compile)
 )
 BASELINE = "eager_1proc"
+#: ``fit``'s default way without and with configs/remedy/hands.yaml's wrists' term (weight 10).
+POSITION_TERM_WAYS = (
+    Way("ddp2_compiled", 2, 1, True),
+    Way("ddp2_compiled_hands", 2, 1, True, hand_weight=10.0),
+)
 
 
 def default_way(method: Method | str) -> str:
@@ -88,7 +98,8 @@ def _worker(rank: int, way: Way, config: dict, batch: int, seed: int, port: int,
     if world > 1:
         dist.init_process_group("gloo", init_method=f"tcp://127.0.0.1:{port}", rank=rank, world_size=world)
     cfg = from_container(config)
-    cfg = replace(cfg, train=replace(cfg.train, compile=way.compile))
+    cfg = replace(cfg, train=replace(cfg.train, compile=way.compile,
+                                     position_loss=replace(cfg.train.position_loss, hand_weight=way.hand_weight)))
     torch.manual_seed(seed)
     module = MotionModule(to_container(cfg)).train()
     shard = {k: v[rank::world] for k, v in synthetic_batch(batch, cfg.data.window, seed).items()}
@@ -176,6 +187,21 @@ def method_speedup(cfg: ExperimentConfig, method: Method, steps: int, rounds: in
         out[way.name] = WayResult(way.name, way.processes, way.threads, way.compile, batch / ms * 1e3, ms,
                                   losses[way.name], abs(losses[way.name] - base_loss) / abs(base_loss), base_ms / ms)
     return out
+
+
+def position_term_cost(cfg: ExperimentConfig, methods, steps: int = 4, rounds: int = 3) -> dict:
+    """bench.json's ``position_term_cost``: {method: the default way's step ms without and with
+    the wrists' FK term, and their ratio (``cost``: with / without), measured in one run}."""
+    out = {}
+    for m in methods:
+        per = method_speedup(cfg, Method(m), steps, rounds, ways=POSITION_TERM_WAYS)
+        plain, hands = (per[w.name] for w in POSITION_TERM_WAYS)
+        out[Method(m).value] = {"step_ms": plain.step_ms, "step_ms_hands": hands.step_ms,
+                                "cost": hands.step_ms / plain.step_ms, "loss": plain.loss, "loss_hands": hands.loss}
+    return {"position_term_cost": out,
+            "position_term_cost_setup": {"ways": [asdict(w) for w in POSITION_TERM_WAYS], "batch": cfg.data.batch_size,
+                                         "frames": cfg.data.window, "precision": str(cfg.train.precision),
+                                         "steps_per_round": steps, "rounds": rounds}}
 
 
 def training_speedup(cfg: ExperimentConfig, methods, steps: int = 4, rounds: int = 3) -> dict:
