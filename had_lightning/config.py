@@ -91,7 +91,8 @@ class TrainConfig:
     loss: DiffusionLoss = DiffusionLoss.per_joint_l2
     # An FK position term (head-aligned, metres) on the x0 of HAD's HANs, AGRoL and
     # AGRoL-MLP, and an extra one on the wrists (models/losses.py PositionLossConfig; not in
-    # the paper). Off by default; configs/remedy/positions.yaml turns it on (issue 22 §4).
+    # the paper). The default is the wrists' term alone (hand_weight 10; the measured case is
+    # PositionLossConfig's docstring); train.position_loss.hand_weight=0 is the recipe before it.
     position_loss: PositionLossConfig = field(default_factory=PositionLossConfig)
     # 32 epochs x 64 steps = 2048 optimiser steps: the shipped pretrained/had_default, the
     # largest budget of the budget curve (RESULTS.md). `make fit` on a quiet 2-core machine:

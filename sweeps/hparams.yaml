@@ -10,7 +10,7 @@ sampler: tpe
 n_trials: 24
 seeds: [0]
 pruner: {kind: median, n_startup_trials: 4, n_warmup_steps: 1}
-overrides: [trainer.enable_progress_bar=false, train.max_epochs=6, eval.every_n_epochs=3]
+overrides: [trainer.enable_progress_bar=false, train.max_epochs=6, eval.every_n_epochs=3, train.position_loss.hand_weight=0.0]
 space:
   train.optim.lr: {low: 1.0e-4, high: 3.0e-3, log: true}
   han.latent_dim: {choices: [96, 128, 192, 256]}

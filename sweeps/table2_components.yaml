@@ -13,7 +13,7 @@ metric: mpjpe
 direction: minimize
 sampler: grid
 seeds: [0, 1, 2]
-overrides: [trainer.enable_progress_bar=false, train.max_epochs=16, eval.every_n_epochs=4]
+overrides: [trainer.enable_progress_bar=false, train.max_epochs=16, eval.every_n_epochs=4, train.position_loss.hand_weight=0.0]
 space:
   row:
     lsm: [method=han_sp, han.head=sp, han.ife=false, han.tfp=false, han.hmr=false]

@@ -14,7 +14,7 @@ metric: mpjpe
 direction: minimize
 sampler: grid
 seeds: [0, 1, 2]
-overrides: [trainer.enable_progress_bar=false, train.max_epochs=6, eval.every_n_epochs=3]
+overrides: [trainer.enable_progress_bar=false, train.max_epochs=6, eval.every_n_epochs=3, train.position_loss.hand_weight=0.0]
 space:
   method:
     had: [method=had]

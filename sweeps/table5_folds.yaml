@@ -33,9 +33,9 @@ space:
     bandai2_to_cmu: [data.split=configs/data/splits/bandai2_to_cmu.yaml, data.cache_dir=cache/bandai2_to_cmu]
     cmu_subjects: [data.split=configs/data/splits/cmu_subjects.yaml, data.cache_dir=cache/cmu_subjects]
   recipe:
-    plain: []
+    plain: [train.position_loss.hand_weight=0.0]  # the recipe before the wrists' term became the default
     augmented: [data.augment.mirror=0.5, data.augment.yaw=true, data.augment.scale=0.1, data.augment.time_warp=0.2,
-                data.augment.tracker_noise_m=0.003, data.augment.tracker_noise_deg=1.0]
+                data.augment.tracker_noise_m=0.003, data.augment.tracker_noise_deg=1.0, train.position_loss.hand_weight=0.0]
     # configs/remedy/hands.yaml: the wrists' FK term (AvatarPoser's own FK loss has no such switch:
     # its hands trial repeats its plain one; run --only method=had,agrol,agrol_mlp --only recipe=hands)
     hands: [train.position_loss.hand_weight=10.0]

@@ -30,7 +30,7 @@ def test_loss_switch_reaches_the_training_loss():
     losses = {}
     for kind in DiffusionLoss:
         torch.manual_seed(0)
-        module = MotionModule(to_container(load_config([], TINY + [f"train.loss={kind.value}"])))
+        module = MotionModule(to_container(load_config([], TINY + [f"train.loss={kind.value}", "train.position_loss.hand_weight=0"])))
         g = torch.Generator().manual_seed(1)
         batch = {"motion": torch.randn(2, 12, 132, generator=g), "sparse": torch.randn(2, 12, 54, generator=g),
                  "noise_seed": torch.tensor([3, 4])}

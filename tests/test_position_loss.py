@@ -24,6 +24,7 @@ from had_lightning.training.module import MotionModule
 TINY = ["han.latent_dim=16", "han.ife_blocks=1", "han.hmr_dim=8", "data.window=12", "train.compile=false",
         "agrol.latent_dim=16", "agrol.num_blocks=1"]
 ON = ["configs/remedy/positions.yaml"]
+OFF = "train.position_loss.hand_weight=0"  # the default has the wrists' term
 
 
 @pytest.fixture(scope="module")
@@ -55,8 +56,12 @@ def _bent_elbows(motion: torch.Tensor) -> torch.Tensor:
     return matrix_to_rot6d(rot).flatten(-2).float()
 
 
-def test_the_remedy_file_turns_the_terms_on_and_the_default_leaves_them_off():
-    assert not load_config([], []).train.position_loss.enabled
+def test_the_default_is_the_wrists_term_and_the_papers_reading_has_none():
+    terms = lambda *overrides: (lambda p: (p.weight, p.hand_weight))(load_config([], list(overrides)).train.position_loss)
+    assert terms() == (0.0, 10.0)  # the shipped recipe: the wrists alone
+    assert load_config(["configs/remedy/hands.yaml"], []).train.position_loss == load_config([], []).train.position_loss
+    assert terms("experiment=paper_literal") == (0.0, 0.0)  # Eq. (16): the rotations alone
+    assert not load_config([], ["train.position_loss.hand_weight=0"]).train.position_loss.enabled
     cfg = load_config(["configs/remedy/positions.yaml"], [])
     assert (cfg.train.position_loss.weight, cfg.train.position_loss.hand_weight) == (10.0, 10.0)
 
@@ -82,7 +87,7 @@ def test_the_terms_are_the_protocols_head_aligned_errors_of_the_pose(cache, batc
 @pytest.mark.parametrize("method, names", [("had", ("han_sp", "han_ap")), ("agrol", ("agrol",)),
                                            ("agrol_mlp", ("agrol_mlp",))])
 def test_every_network_of_the_method_gets_both_terms(cache, batch, method, names):
-    off = _module(cache, f"method={method}")
+    off = _module(cache, f"method={method}", OFF)
     on = _module(cache, f"method={method}", files=ON)
     losses_off = off._diffusion_losses(batch) if off.is_diffusion else off._regression_losses(batch)
     losses_on = on._diffusion_losses(batch) if on.is_diffusion else on._regression_losses(batch)
@@ -96,8 +101,8 @@ def test_every_network_of_the_method_gets_both_terms(cache, batch, method, names
 
 def test_the_terms_change_the_update(cache, batch):
     grads = {}
-    for name, files in {"off": [], "on": ON}.items():
-        module = _module(cache, files=files)
+    for name, (files, overrides) in {"off": ([], [OFF]), "on": (ON, [])}.items():
+        module = _module(cache, *overrides, files=files)
         total = torch.stack(list(module._diffusion_losses(batch).values())).sum()
         total.backward()
         grads[name] = torch.cat([p.grad.flatten() for p in module.networks["han_ap"].parameters() if p.grad is not None])

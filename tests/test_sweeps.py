@@ -460,6 +460,8 @@ def test_table5_folds_hold_out_a_dataset_or_whole_performers():
     assert set(spec.space["recipe"]) == {"plain", "augmented", "hands"}
     hands = load_config([], [*spec.overrides, *spec.space["recipe"]["hands"]]).train.position_loss
     assert hands == load_config(["configs/remedy/hands.yaml"], []).train.position_loss
+    for recipe in ("plain", "augmented"):  # the recipe before the wrists' term was the default
+        assert not load_config([], [*spec.overrides, *spec.space["recipe"][recipe]]).train.position_loss.enabled
     samples = set()
     for overrides in spec.space["method"].values():
         cfg = load_config([], [*spec.overrides, *overrides])
@@ -486,3 +488,12 @@ def test_table5_folds_hold_out_a_dataset_or_whole_performers():
     for side in ("train", "val"):
         assert not {subject(t) for t in raw["cmu_subjects"][side]} & {"01", "02", "11"}, side
     assert splits["cmu_subjects"].side("cmu/bvh/mb/02_01") != "train"  # the MotionBuilder twin of a test take
+
+
+@pytest.mark.parametrize("name", ["hparams", "table2_components", "table5_cross_dataset"])
+def test_sweeps_with_committed_tables_train_the_recipe_they_were_made_with(name):
+    """Their tables in results/ were trained before the wrists' FK term became the default:
+    re-running the sweep file must give those runs, so it switches the term off."""
+    spec = load_spec(name)
+    assert not load_config([], spec.overrides).train.position_loss.enabled
+    assert load_config([], []).train.position_loss.enabled

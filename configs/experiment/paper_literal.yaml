@@ -6,9 +6,10 @@
 #                               interpolation then a per-frame MLP)
 #   train.optim.grad_clip 0     no clip (the paper names none; default 1.0 per network)
 #   data.short_takes drop       protocol.md: training drops takes shorter than N (default: pad them)
+#   train.position_loss 0       the rotations' loss alone, Eq. (16) (default: + 10 x the wrists' FK error)
 # Run it beside the default:  python -m had_lightning fit experiment=paper_literal
 name: had_paper_literal
 run_dir: runs/had_paper_literal
-train: {loss: squared_l2, optim: {grad_clip: 0.0}}
+train: {loss: squared_l2, optim: {grad_clip: 0.0}, position_loss: {weight: 0.0, hand_weight: 0.0}}
 han: {hmr_residual: false, tfp_upsample: time_mlp}
 data: {short_takes: drop}

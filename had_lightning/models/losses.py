@@ -48,11 +48,16 @@ class PositionLossConfig:
     evaluation places them (protocol.md "Evaluation"), so the term is the crop's
     head-aligned MPJPE in metres and ``hand_weight``'s is its Hand PE: the wrists, which
     the hand trackers locate, are what 6D losses leave 10-20 cm off on new motion.
-    0 (the default) adds nothing and costs nothing.
+    The default is the wrists' term alone (``hand_weight`` 10, ``configs/remedy/hands.yaml``):
+    on the default data it took HAD's test MPJPE from 4.28 to 3.73 cm and its hand PE from
+    8.3 to 5.2 (CMU takes: 13.6 -> 12.4, 21.2 -> 14.9), and on the CMU -> bandai2 fold from
+    10.9 to 10.1 (RESULTS.md "The hands"); the every-joint ``weight`` cost the legs 3 cm
+    there. ``experiment=paper_literal`` turns it off (the paper has no such term); 0 and 0
+    add nothing and cost nothing.
     """
 
     weight: float = 0.0  # x the mean over 22 joints and the frames of the position error (m)
-    hand_weight: float = 0.0  # x the same over the two wrists (added to the above)
+    hand_weight: float = 10.0  # x the same over the two wrists (added to the above); 0: off
 
     @property
     def enabled(self) -> bool:
