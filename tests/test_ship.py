@@ -55,6 +55,22 @@ def test_ship_strips_the_optimiser_and_stores_portable_paths(tmp_path, capsys):
     assert not (tmp_path / "x").exists()
 
 
+def test_ship_force_leaves_nothing_of_the_earlier_shipment(tmp_path):
+    """Replacing a shipped run with one that has fewer tables (no budget checkpoints, no
+    scores yet) must not keep the old run's budgets.jsonl, metrics or cmu_test/ beside it."""
+    run = _fake_run(tmp_path)
+    out = tmp_path / "shipped"
+    assert cli_main(["ship", "--run", str(run), "--out", str(out)]) == 0
+    for name in ("budgets.jsonl", "metrics.json", "cmu_test/metrics.json"):
+        (out / name).parent.mkdir(exist_ok=True)
+        (out / name).write_text("{}\n")
+    (out / "NOTES.txt").write_text("the user's own")
+    assert cli_main(["ship", "--run", str(run), "--out", str(out), "--force"]) == 0
+    assert not (out / "budgets.jsonl").exists() and not (out / "metrics.json").exists() and not (out / "cmu_test").exists()
+    assert (out / "checkpoints" / "best.ckpt").exists() and (out / "val_history.jsonl").exists()
+    assert (out / "NOTES.txt").read_text() == "the user's own"
+
+
 def test_a_run_that_saw_bandai2_ships_with_the_non_commercial_term(tmp_path):
     run = _fake_run(tmp_path, split=str(REPO / "configs" / "data" / "splits" / "cmu_bandai2.yaml"))
     out = tmp_path / "shipped"

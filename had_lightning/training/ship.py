@@ -22,7 +22,7 @@ from omegaconf import OmegaConf
 
 from ..config import PATH_KEYS, ConfigError, from_container, portable, to_container
 from ..inference.checkpoints import find_checkpoint, read_checkpoint
-from .run import with_eval_overrides
+from .run import RUN_TABLES, with_eval_overrides
 
 CMU_CREDIT = ("The data used in this project was obtained from mocap.cs.cmu.edu. "
               "The database was created with funding from NSF EIA-0196217.")
@@ -88,6 +88,22 @@ def shipped_config(cfg) -> dict:
     return tree
 
 
+#: What ``ship`` and the scoring of a shipped folder (``test --out``, ``cmu_test/``) write there.
+#: (RUN_TABLES: the run's tables a shipped folder carries, those the run has.)
+SHIPMENT = (*RUN_TABLES, "checkpoints/best.ckpt", "config.yaml", "DATA.md", "metrics.json", "metrics.md",
+            "metrics_by_source.json", "per_take.json", "scored_on.json", "cmu_test")
+
+
+def _remove_shipment(out: Path) -> None:
+    """``--force``: the files of an earlier shipment in ``out`` (nothing else there is touched)."""
+    for name in SHIPMENT:
+        path = out / name
+        if path.is_dir():
+            shutil.rmtree(path)
+        else:
+            path.unlink(missing_ok=True)
+
+
 def ship(run: str | Path, out: str | Path, overrides: list[str] = (), force: bool = False) -> Path:
     """Copy ``run``'s best checkpoint and tables into ``out`` as described above; returns ``out``."""
     run, out = Path(run), Path(out)
@@ -95,6 +111,8 @@ def ship(run: str | Path, out: str | Path, overrides: list[str] = (), force: boo
     if out.exists() and any(out.iterdir()) and not force:
         raise ConfigError(f"config error: {out} is not empty (pass --force to replace what is there)")
     raw = read_checkpoint(ckpt)
+    if force:  # what an earlier shipment and its scoring wrote goes: none of it describes this run
+        _remove_shipment(out)
     cfg = from_container(raw["hyper_parameters"]["config"])
     cfg = with_eval_overrides(cfg, list(overrides)) if overrides else cfg
     sources = _sources_seen(cfg, run)
@@ -105,7 +123,7 @@ def ship(run: str | Path, out: str | Path, overrides: list[str] = (), force: boo
     (out / "checkpoints").mkdir(parents=True, exist_ok=True)
     torch.save(slim, out / "checkpoints" / "best.ckpt")
     (out / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(stored)))
-    for name in ("val_history.jsonl", "val_metrics.md", "training_curve.png", "budgets.jsonl"):
+    for name in RUN_TABLES:
         if (run / name).exists():
             shutil.copyfile(run / name, out / name)
     (out / "DATA.md").write_text(data_note(cfg, sources, list(overrides)))
