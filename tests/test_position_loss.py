@@ -61,6 +61,8 @@ def test_the_default_is_the_wrists_term_and_the_papers_reading_has_none():
     assert terms() == (0.0, 10.0)  # the shipped recipe: the wrists alone
     assert load_config(["configs/remedy/hands.yaml"], []).train.position_loss == load_config([], []).train.position_loss
     assert terms("experiment=paper_literal") == (0.0, 0.0)  # Eq. (16): the rotations alone
+    assert terms("experiment=agrol_mlp") == (0.0, 0.0)  # measured to cost it 5 cm (RESULTS.md)
+    assert terms("experiment=agrol") == (0.0, 10.0)
     assert not load_config([], ["train.position_loss.hand_weight=0"]).train.position_loss.enabled
     cfg = load_config(["configs/remedy/positions.yaml"], [])
     assert (cfg.train.position_loss.weight, cfg.train.position_loss.hand_weight) == (10.0, 10.0)
