@@ -377,6 +377,8 @@ def with_eval_overrides(cfg: ExperimentConfig, overrides: list[str]) -> Experime
 FORMER_DEFAULTS = {
     ("han", "tfp_upsample"): "time_mlp",  # default interp_mlp since issue 13's measurement
     ("train", "optim", "clip_per_network"): False,  # runs before issue 13 clipped the pair jointly
+    # the 6D loss alone: runs before train.position_loss existed (its default is now the wrists' term)
+    ("train", "position_loss"): {"weight": 0.0, "hand_weight": 0.0},
 }
 
 

@@ -114,3 +114,18 @@ def test_a_config_stored_before_a_default_changed_means_the_former_default():
     new = load_config()
     assert new.han.tfp_upsample is TFPUpsample.interp_mlp and new.train.optim.clip_per_network is True
     assert from_container(to_container(new)).han.tfp_upsample is TFPUpsample.interp_mlp  # stored with the key
+
+
+def test_a_run_stored_before_the_wrists_term_resumes_and_branches_without_it():
+    """A run made before train.position_loss existed trained the 6D loss alone: its stored
+    config must read as the term off (a cooldown branched from it, or its resume, would
+    otherwise train with today's default, the wrists' term), while new configs keep the term."""
+    from had_lightning.config import from_container
+    from had_lightning.inference.checkpoints import read_checkpoint
+
+    ckpt = Path(__file__).resolve().parents[1] / "pretrained" / "avatarposer" / "checkpoints" / "best.ckpt"
+    stored = read_checkpoint(ckpt)["hyper_parameters"]["config"]
+    assert "position_loss" not in stored["train"]
+    assert not from_container(stored).train.position_loss.enabled
+    new = load_config()
+    assert from_container(to_container(new)).train.position_loss.hand_weight == 10.0  # stored with the key
