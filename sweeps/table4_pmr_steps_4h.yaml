@@ -2,6 +2,9 @@
 # 25 % PMR, on the shipped HAN pair of the default data (pretrained/had_default: 2048 steps on
 # CMU + bandai2; 294 test and 281 val takes). Evaluation only (table4_pmr_steps.yaml: the CMU
 # pair). Seeds: the sampler's noise. R = 100 is 12.5x R = 8's work: ~10 min a trial here.
+# results/table3_4h*.md and table4_4h*.md were made with had_default before the wrists' FK term
+# became the default (its checkpoint: git show ae29289:pretrained/had_default/checkpoints/best.ckpt);
+# run on today's pretrained/had_default, this file scores the shipped pair with the term.
 name: table4_pmr_steps_4h
 kind: evaluate
 table: table4

@@ -72,7 +72,8 @@ def _grads(module, loss) -> dict[str, torch.Tensor]:
 def test_the_coarse_term_is_in_the_loss_and_reaches_the_coarse_heads_gradients(prepared_cache):
     from had_lightning.models.losses import per_joint_l2
 
-    module, batch = _module_and_batch(prepared_cache)
+    off = "train.position_loss.hand_weight=0"  # Eq. (16) alone: the wrists' term has tests of its own
+    module, batch = _module_and_batch(prepared_cache, off)
     x0 = (batch["motion"] - module.mean) / module.std
     t, noise = module._step_and_noise(batch["noise_seed"], x0.shape)
     x_t = module.schedule.q_sample(x0, t, noise)
@@ -92,7 +93,7 @@ def test_the_coarse_term_is_in_the_loss_and_reaches_the_coarse_heads_gradients(p
         assert torch.allclose(g_total[name], g_final[name] + g_coarse[name], rtol=1e-4, atol=1e-7), name
     assert sum(float(g.norm()) for g in g_coarse.values()) > 1e-3  # the coarse term moves the head
     # and "w/o IS" (Table 2) trains on L_final alone
-    without, _ = _module_and_batch(prepared_cache, "train.intermediate_supervision=false")
+    without, _ = _module_and_batch(prepared_cache, off, "train.intermediate_supervision=false")
     without.load_state_dict(module.state_dict())
     assert float(without.training_step(batch, 0)) == pytest.approx(float(final), rel=1e-6)
 

@@ -2,8 +2,9 @@
 
 The protocol's windows (``evaluation.loop.make_windows``) lie back to back and are never
 blended, so a take has a seam every N rows: the window on each side of it was sampled
-on its own, and the two bodies differ there (37 cm at the right wrist between frames 195
-and 196 of ``examples/tracking_salsa.csv``, against a median per-frame motion of 0.8 cm).
+on its own, and the two bodies differ there (18 cm at the right wrist between frames 195
+and 196 of ``examples/tracking_salsa.csv`` with had_default, against a median per-frame
+motion of 0.8 cm).
 Evaluation keeps those windows (the paper's numbers are theirs); the apps run these:
 
 * :func:`overlapping_starts`: windows of N rows, neighbours sharing at least
@@ -31,19 +32,20 @@ worst boundary jump / the take's p99 of per-frame jumps, cm):
 ==========================  ===================  =====================
 take                        blend                inpaint
 ==========================  ===================  =====================
-salsa example, 360 frames   1.34 / 1.93 (0.69)   20.53 / 2.69 (7.64)
-  right wrist 195 -> 196    0.75                 20.53
-bandai2 walk, 868 frames    3.98 / 5.46 (0.73)   5.20 / 5.07 (1.03)
-  MPJPE                     5.36                 5.22
-s / frame, vs blend         1                    1.25-1.52x (3 runs a take)
+salsa example, 360 frames   2.21 / 2.60 (0.85)   11.49 / 2.92 (3.93)
+  right wrist 195 -> 196    1.14                 11.49
+bandai2 walk, 868 frames    3.01 / 3.68 (0.82)   7.02 / 3.76 (1.86)
+  MPJPE                     4.08                 3.97
+s / frame, vs blend         1                    1.08-1.63x (beside a training)
 ==========================  ===================  =====================
 
 The known rows reach the new rows only through x_t, and these networks lean on the
 trackers: where a window's known rows end, its own rows go only part of the way to meet
-them (the salsa seam's 6D jump halves against the same window sampled free; 20.5 cm at the
-wrist, against 37 cm back to back). RePaint's resampling (2, 4, 8 rounds a step, tried in a
-scratch run) did not close it on the salsa take (19-32 cm): dropped. Inpainting wins 0.14 cm
-of MPJPE on the walk but costs more (a take's windows cannot share a batch).
+them (11.5 cm at the salsa wrist, against 18 cm back to back; with had_default before the
+wrists' FK term 20.5 against 37). RePaint's resampling (2, 4, 8 rounds a step, tried in a
+scratch run on that earlier model) did not close it on the salsa take (19-32 cm): dropped.
+Inpainting wins 0.11 cm of MPJPE on the walk but costs more (a take's windows cannot share a
+batch).
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ Per take and join:
   every window boundary (a window's first or last row inside the take), the worst of
   them, against the take's own 99th percentile of such jumps (cm): a ratio above 1 is a seam;
 * the right wrist's jump from frame 195 to 196 (cm), where the protocol's back-to-back
-  windows leave 37 cm on the salsa take;
+  windows leave 18 cm on the salsa take (had_default);
 * the MPJPE against the truth (cm), where the take has one;
 * seconds per frame, the two joins timed interleaved in the same rounds on one thread
   (``tools.timing``), so their ratio holds on a busy machine where the seconds do not.
