@@ -15,6 +15,15 @@ data:
   batch_size: 64
   samples_per_epoch: 4096
   num_workers: 0
+  short_takes: pad
+  balance_sources: false
+  augment:
+    mirror: 0.0
+    yaw: false
+    scale: 0.0
+    time_warp: 0.0
+    tracker_noise_m: 0.0
+    tracker_noise_deg: 0.0
   auto_prepare: true
 han:
   motion_dim: 132
@@ -62,6 +71,8 @@ sampler:
   phases: had
   kind: ancestral
   eta: 0.0
+  noise_scale: 1.0
+  samples: 1
 train:
   optim:
     optimizer: adam
@@ -70,24 +81,32 @@ train:
     decay_every: 0
     decay_factor: 1.0
     grad_clip: 1.0
+    warmup_steps: 0
+    cooldown_steps: 0
     clip_per_network: true
   intermediate_supervision: true
   loss: per_joint_l2
+  position_loss:
+    weight: 0.0
+    hand_weight: 10.0
   max_epochs: 32
   max_steps: -1
   precision: bf16-mixed
   seed: 0
-  compile: false
-  checkpoint_every_n_steps: 0
-  keep_every_n_steps: 512
+  compile: true
+  checkpoint_every_n_steps: 128
+  keep_every_n_steps: 0
+  branch_from: null
+  on_nonfinite: stop
 eval:
-  every_n_epochs: 32
+  every_n_epochs: 4
   batch_windows: 64
   seed: 1234
   max_sequences: 30
+  arm_ik: false
 trainer:
   accelerator: cpu
-  devices: 1
+  devices: auto
   strategy: auto
   num_nodes: 1
   log_every_n_steps: 10
