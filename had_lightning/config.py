@@ -265,8 +265,10 @@ def validate(cfg: ExperimentConfig) -> ExperimentConfig:
         ("train.optim.grad_clip", o.grad_clip >= 0, f"{o.grad_clip} (need >= 0; 0: no clipping)"),
         ("train.optim.warmup_steps", o.warmup_steps >= 0, f"{o.warmup_steps} (need >= 0; 0: none)"),
         ("train.optim.cooldown_steps", o.cooldown_steps >= 0, f"{o.cooldown_steps} (need >= 0; 0: none)"),
-        ("train.optim.cooldown_steps", not (o.cooldown_steps or o.warmup_steps) or not o.decay_every,
-         "a warmup/cooldown and train.optim.decay_every are two schedules: use one"),
+        # (a step decay beyond the fit's last step never fires: AGRoL's 225k in a cooldown branch)
+        ("train.optim.cooldown_steps", not (o.cooldown_steps or o.warmup_steps) or not o.decay_every
+         or 1 <= t.max_steps <= o.decay_every,
+         "a warmup/cooldown and train.optim.decay_every within the fit are two schedules: use one"),
         ("train.branch_from", t.branch_from is None or t.max_steps >= 1,
          "a branch needs train.max_steps (where its schedule ends)"),
         ("trainer.devices", _devices_ok(cfg.trainer.devices),

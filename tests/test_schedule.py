@@ -101,6 +101,13 @@ def test_devices_out_of_range_is_one_config_line(value):
 def test_schedules_do_not_mix():
     with pytest.raises(ConfigError, match="two schedules"):
         load_config([], ["train.optim.cooldown_steps=10", "train.optim.decay_every=100"])
+    with pytest.raises(ConfigError, match="two schedules"):  # the step decay fires inside the fit
+        load_config([], ["train.optim.cooldown_steps=10", "train.optim.decay_every=100", "train.max_epochs=-1",
+                         "train.max_steps=200"])
+    # AGRoL's recipe decays at 225k steps: a cooldown branch ending long before is one schedule
+    agrol = load_config([], ["experiment=agrol", "train.optim.cooldown_steps=307", "train.max_epochs=-1",
+                             "train.max_steps=2355"]).train.optim
+    assert (agrol.decay_every, agrol.cooldown_steps) == (225000, 307)
     with pytest.raises(ConfigError, match="branch needs train.max_steps"):
         load_config([], ["train.branch_from=x.ckpt"])
 
