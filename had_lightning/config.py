@@ -394,7 +394,7 @@ def _with_former_defaults(data: dict) -> dict:
         for name in path[:-1]:
             node = node.get(name) if isinstance(node, dict) else None
         if isinstance(node, dict) and path[-1] not in node:
-            node[path[-1]] = value
+            node[path[-1]] = copy.deepcopy(value)  # a section (position_loss) is not shared between calls
     return data
 
 

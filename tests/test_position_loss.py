@@ -57,7 +57,10 @@ def _bent_elbows(motion: torch.Tensor) -> torch.Tensor:
 
 
 def test_the_default_is_the_wrists_term_and_the_papers_reading_has_none():
-    terms = lambda *overrides: (lambda p: (p.weight, p.hand_weight))(load_config([], list(overrides)).train.position_loss)
+    def terms(*overrides: str) -> tuple[float, float]:
+        p = load_config([], list(overrides)).train.position_loss
+        return p.weight, p.hand_weight
+
     assert terms() == (0.0, 10.0)  # the shipped recipe: the wrists alone
     assert load_config(["configs/remedy/hands.yaml"], []).train.position_loss == load_config([], []).train.position_loss
     assert terms("experiment=paper_literal") == (0.0, 0.0)  # Eq. (16): the rotations alone

@@ -42,6 +42,14 @@ def register(subparsers) -> None:
     bench.set_defaults(func=_bench)
 
 
+def merge_into(out: Path, update) -> None:
+    """``update(bench)`` on ``out``'s JSON (an empty dict where there is none yet), written back:
+    a partial bench run keeps every other key of the file."""
+    bench = json.loads(out.read_text()) if out.exists() else {}
+    update(bench)
+    out.write_text(json.dumps(bench, indent=1, allow_nan=False) + "\n")
+
+
 def merge_training_speedup(bench: dict, result: dict) -> dict:
     """``bench`` (bench.json's dict) with ``result``'s methods put in (the others kept, with
     the setup of the run that measured each: ``training_speedup_setup[method]``)."""
@@ -79,24 +87,21 @@ def _training_speedup(args: argparse.Namespace) -> int:
         for name, way in ways.items():
             print(f"{method:12s} {name:15s} {way['samples_per_s']:7.1f} samples/s  x{way['speedup']:.2f}  "
                   f"loss {way['loss']:.5f} (rel. diff {way['loss_rel_diff']:.1e})")
-    bench = json.loads(out.read_text()) if out.exists() else {}
-    merge_training_speedup(bench, result)
-    out.write_text(json.dumps(bench, indent=1, allow_nan=False) + "\n")
+    merge_into(out, lambda bench: merge_training_speedup(bench, result))
     print(f"wrote training_ways and training_speedup into {out}")
     return 0
 
 
 def _position_term_cost(cfg, methods, out: Path, command: str, machine: dict) -> int:
+    from ..config import Method
     from .training.ways_of_running import position_term_cost
 
-    result = position_term_cost(cfg, [m for m in methods if m.value != "avatarposer"])  # its FK loss is its own
+    result = position_term_cost(cfg, [m for m in methods if m is not Method.avatarposer])  # its FK loss is its own
     result["position_term_cost_setup"].update(command=command, machine=machine)
     for method, cost in result["position_term_cost"].items():
         print(f"{method:12s} {cost['step_ms']:7.0f} ms a step, {cost['step_ms_hands']:7.0f} ms with the wrists' "
               f"term: x{cost['cost']:.2f}")
-    bench = json.loads(out.read_text()) if out.exists() else {}
-    bench.update(result)
-    out.write_text(json.dumps(bench, indent=1, allow_nan=False) + "\n")
+    merge_into(out, lambda bench: bench.update(result))
     print(f"wrote position_term_cost into {out}")
     return 0
 
@@ -110,9 +115,7 @@ def _joins(args: argparse.Namespace) -> int:
     print(render_joins(result))
     if args.out:
         out = Path(args.out)
-        bench = json.loads(out.read_text()) if out.exists() else {}
-        bench["joins"] = result
-        out.write_text(json.dumps(bench, indent=1, allow_nan=False) + "\n")
+        merge_into(out, lambda bench: bench.update(joins=result))
         print(f"wrote joins into {out}")
     return 0
 
