@@ -142,6 +142,11 @@ class EvalConfig:
     # `test` also scores every method with each wrist put on its hand tracker by the arm IK
     # (geometry/arm_ik.py), as extra rows "<method>+ik"; the protocol rows stay network-only.
     arm_ik: bool = False
+    # `test` moves every take this many metres along both horizontal axes first, trackers and
+    # ground truth alike (data.features.shifted): head-aligned scores of a pose are unchanged,
+    # so what moves is the model's response to where in the room the trackers are (issue 22
+    # §2's input drift). 0: the protocol.
+    shift_m: float = 0.0
 
 
 @dataclass

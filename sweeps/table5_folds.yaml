@@ -1,6 +1,6 @@
 # Table 5 on this data as one sweep (issue 22): every method, 2 seeds, the same budget, on
-# three folds, plain, with the training-crop augmentation (configs/augment/full.yaml) and with
-# the wrists' FK loss term (configs/remedy/hands.yaml):
+# three folds, plain, with the training-crop augmentation (configs/augment/full.yaml), with
+# the wrists' FK loss term (configs/remedy/hands.yaml) and as each method ships:
 #   bandai2_to_cmu  train on bandai2 (3.5 h; walks, runs, turns, waves, raised hands), test on
 #                   the 8 CMU test takes (another studio, other motion)
 #   cmu_to_bandai2  train on CMU (24 min), test on bandai2's 286 test clips
@@ -39,3 +39,7 @@ space:
     # configs/remedy/hands.yaml: the wrists' FK term (AvatarPoser's own FK loss has no such switch:
     # its hands trial repeats its plain one; run --only method=had,agrol,agrol_mlp --only recipe=hands)
     hands: [train.position_loss.hand_weight=10.0]
+    # each method as it ships (its experiment's defaults): HAD and AGRoL with the wrists' term,
+    # AGRoL-MLP without it (experiment=agrol_mlp), AvatarPoser with its own FK loss. Table 5's
+    # headline: --only recipe=shipped
+    shipped: []

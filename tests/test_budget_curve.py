@@ -148,3 +148,48 @@ def test_equal_wall_clock_interpolates_each_method_between_its_own_budgets():
     md = table.wall_clock_markdown()
     assert "| 6.00 | HAD 512 | 6.00 | 5.00 | 7.00 | 6.00 |" in md
     assert "| 12.00 | HAD 1024 | 5.00 | – | 6.00 | – |" in md
+
+
+def scored_step(folder: Path, method: str, per_take: dict[str, float], sources: dict[str, str]) -> None:
+    """A ``test --out`` folder in test's schema: metrics.json, metrics_by_source.json, per_take.json."""
+    folder.mkdir(parents=True)
+    row = lambda values: {k: 1.0 for k in METRIC_KEYS} | {"mpjpe": sum(values) / len(values), "jitter": 5.0}  # noqa: E731
+    gt = {k: 0.0 for k in METRIC_KEYS} | {"jitter": GT_JITTER}
+    (folder / "metrics.json").write_text(json.dumps({method: row(list(per_take.values())), "GT": gt}))
+    groups = {s: [v for t, v in per_take.items() if sources[t] == s] for s in sorted(set(sources.values()))}
+    (folder / "metrics_by_source.json").write_text(json.dumps({s: {method: row(v), "GT": gt} for s, v in groups.items()}))
+    (folder / "per_take.json").write_text(json.dumps({
+        "version": 1, "sources": sources,
+        "methods": {method: {t: {"mpjpe": v, "jitter": 5.0 + v} for t, v in per_take.items()}}}))
+
+
+def test_scores_kept_elsewhere_give_per_source_columns_and_paired_intervals(tmp_path, capsys):
+    """A run scored into another folder (RUN=SCORES), MPJPE per source from metrics_by_source.json,
+    and HAD − each baseline at each step over the same takes: here HAD is 1 cm better on every
+    take of one source and 1 cm worse on the other, so pooled it is level."""
+    sources = {f"a/{i}": "a" for i in range(6)} | {f"b/{i}": "b" for i in range(6)}
+    base = {t: 3.0 + 0.1 * i for i, t in enumerate(sources)}
+    items = []
+    for method, shift in (("had", {"a": -1.0, "b": +1.0}), ("agrol", {"a": 0.0, "b": 0.0})):
+        run = make_run(tmp_path / "runs", method, 0, {})
+        (run / "budgets.jsonl").write_text(json.dumps({"step": 512, "train_s": 60.0}) + "\n")
+        scores = tmp_path / "results" / method
+        scored_step(scores / "step_000512", method, {t: v + shift[sources[t]] for t, v in base.items()}, sources)
+        items.append(f"{run}={scores}")
+    records = budget.collect(items)
+    had = next(r for r in records if r["method"] == "had")
+    assert had["mpjpe@a"] == pytest.approx(sum(base[f"a/{i}"] for i in range(6)) / 6 - 1.0)
+    assert had["table"] == str(tmp_path / "results" / "had" / "step_000512")
+    assert budget.sources(records) == ["a", "b"]
+    paired = {p.source: p.results["mpjpe"] for p in budget.paired_at_steps(records)}
+    assert set(paired) == {"all", "a", "b"}
+    assert (paired["a"].difference, paired["a"].verdict.value) == (pytest.approx(-1.0), "holds")
+    assert (paired["b"].difference, paired["b"].verdict.value) == (pytest.approx(1.0), "reversed")
+    assert paired["all"].difference == pytest.approx(0.0, abs=1e-9) and paired["all"].verdict.value == "unresolved"
+    assert paired["a"].takes == 6 and paired["all"].takes == 12
+    assert main(["budget", "--runs", *items, "--out", str(tmp_path / "out")]) == 0
+    text = (tmp_path / "out" / "budget.md").read_text()
+    assert "MPJPE a (cm)" in text.splitlines()[2] and "| 512 | AGRoL | a (6) | -1.00 [" in text
+    back = budget.records_from_csv(tmp_path / "out" / "budget.csv")  # the notebook's records pair alike
+    assert [p.results["mpjpe"].difference for p in budget.paired_at_steps(back)] == \
+        pytest.approx([p.results["mpjpe"].difference for p in budget.paired_at_steps(records)])

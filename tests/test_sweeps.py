@@ -452,16 +452,21 @@ def test_a_retried_train_trial_resumes_in_its_run_folder(small_cache, tmp_path, 
 
 
 def test_table5_folds_hold_out_a_dataset_or_whole_performers():
-    """sweeps/table5_folds.yaml (issue 22 §1): four methods, three folds, three recipes, >= 2
+    """sweeps/table5_folds.yaml (issue 22 §1): four methods, three folds, four recipes, >= 2
     seeds, the same training samples for every method; and no fold trains on what it tests."""
     spec = load_spec("table5_folds")
     assert set(spec.space["method"]) == set(tables.TABLE5_METHODS) and len(spec.seeds) >= 2
     assert set(spec.space["fold"]) == {"bandai2_to_cmu", "cmu_to_bandai2", "cmu_subjects"}
-    assert set(spec.space["recipe"]) == {"plain", "augmented", "hands"}
+    assert set(spec.space["recipe"]) == {"plain", "augmented", "hands", "shipped"}
     hands = load_config([], [*spec.overrides, *spec.space["recipe"]["hands"]]).train.position_loss
     assert hands == load_config(["configs/remedy/hands.yaml"], []).train.position_loss
     for recipe in ("plain", "augmented"):  # the recipe before the wrists' term was the default
         assert not load_config([], [*spec.overrides, *spec.space["recipe"][recipe]]).train.position_loss.enabled
+    # "shipped": each method's own defaults (no override), so its trials train what pretrained/ ships
+    assert spec.space["recipe"]["shipped"] == []
+    shipped = {m: load_config([], [*spec.overrides, *o]) for m, o in spec.space["method"].items()}
+    assert shipped["had"].train.position_loss.hand_weight > 0 and shipped["agrol"].train.position_loss.hand_weight > 0
+    assert not shipped["agrol_mlp"].train.position_loss.enabled  # experiment=agrol_mlp turns the term off
     samples = set()
     for overrides in spec.space["method"].values():
         cfg = load_config([], [*spec.overrides, *overrides])

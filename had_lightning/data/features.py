@@ -13,6 +13,8 @@ SPARSE_ORIENTATION = slice(0, 18)  # global orientation, 6D, head | left hand | 
 SPARSE_ROTATION_VELOCITY = slice(18, 36)  # R(t-1)^T R(t), 6D
 SPARSE_POSITION = slice(36, 45)  # global position, metres
 SPARSE_VELOCITY = slice(45, 54)  # p(t) - p(t-1), metres per frame
+#: The world's horizontal axes (protocol.md: the world frame is Z-up).
+HORIZONTAL_AXES = [0, 1]
 
 
 @dataclass
@@ -32,6 +34,17 @@ class SequenceFeatures:
     @property
     def num_frames(self) -> int:
         return int(self.sparse.shape[0])
+
+
+def shifted(features: SequenceFeatures, metres: float) -> SequenceFeatures:
+    """The same take ``metres`` further along both horizontal axes: the trackers' positions
+    and the true joints move; orientations, velocities and the local rotations do not."""
+    sparse, positions = features.sparse.clone(), features.positions.clone()
+    trackers = sparse[:, SPARSE_POSITION].unflatten(-1, (len(TRACKERS), 3))  # (T, 3, 3)
+    trackers[..., HORIZONTAL_AXES] += metres
+    sparse[:, SPARSE_POSITION] = trackers.flatten(1)
+    positions[..., HORIZONTAL_AXES] += metres
+    return SequenceFeatures(features.name, sparse, features.rot6d, positions)
 
 
 def sparse_signal(global_rotations: torch.Tensor, positions: torch.Tensor) -> torch.Tensor:

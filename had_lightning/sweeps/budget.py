@@ -2,13 +2,17 @@
 
 A budget run folder (``fit train.keep_every_n_steps=N``, then ``test --out`` per kept step)
 holds ``config.yaml`` (``method``, ``train.seed``), ``budgets.jsonl`` (``{"step", "train_s"}``)
-and ``step_NNNNNN/metrics.json``; a step not scored yet is skipped. :func:`collect` turns the
-folders into records (one per run and step), :func:`summarize` into the tables (mean ± sample
-std over seeds, HAD/AGRoL ratios against the paper's targets), :func:`png` into the figure.
-The records' CSV (:func:`write`, :func:`records_from_csv`) is what the notebook reads.
+and ``step_NNNNNN/metrics.json``; a step not scored yet is skipped. The scored tables may
+live elsewhere (``RUN=SCORES``: ``SCORES/step_NNNNNN/``, e.g. a run outside the checkout
+scored into ``results/``). :func:`collect` turns the folders into records (one per run and
+step; with ``test``'s ``metrics_by_source.json`` also each source's MPJPE), :func:`summarize`
+into the tables (mean ± sample std over seeds, HAD/AGRoL ratios against the paper's targets),
+:func:`paired_at_steps` into HAD − each baseline per step, paired over the same takes and the
+seeds (``per_take.json``), :func:`png` into the figure. The records' CSV (:func:`write`,
+:func:`records_from_csv`) is what the notebook reads.
 
 Units: MPJPE cm, jitter and excess jitter (jitter - GT's jitter) 10² m/s³, train_s seconds.
-Imports neither torch nor Lightning, except :func:`collect` (the run folders' budget log).
+Imports no Lightning, except :func:`collect` (the run folders' budget log).
 """
 
 from __future__ import annotations
@@ -16,11 +20,12 @@ from __future__ import annotations
 import csv
 import io
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable
 
 from . import paper
+from ..evaluation.paired import PairedResult
 from ..roots import REPO_ROOT
 from .tables import Stat
 
@@ -31,26 +36,41 @@ HAD, AGROL, AVATARPOSER = "had", "agrol", "avatarposer"  # the config's Method v
 MPJPE_RATIO_TARGET = 0.80
 EXCESS_JITTER_RATIO_TARGET = 0.20
 ID_FIELDS = ("method", "seed", "run", "step", "train_s")
+#: The record's string fields besides ``method`` and ``run``: the scored table's folder.
+TABLE_FIELD = "table"
+#: A record's MPJPE on one source: ``mpjpe@cmu``, ``mpjpe@bandai2`` (cm).
+SOURCE_MPJPE = "mpjpe@"
+#: The baselines HAD is paired against at each step (the config's Method values).
+BASELINES = (AGROL, "agrol_mlp", AVATARPOSER)
 #: The per-(method, step) quantities of the table: key -> (name, unit).
 QUANTITIES = {"train_min": ("Train time", "min"), "mpjpe": paper.METRICS["mpjpe"],
               "excess_jitter": ("Excess jitter", "10² m/s³"), "jitter": paper.METRICS["jitter"]}
 
 
 # ---- records ---------------------------------------------------------------------------
+def run_and_scores(item: str | Path) -> tuple[Path, Path]:
+    """``RUN`` or ``RUN=SCORES`` -> (the run folder, the folder holding its ``step_NNNNNN/`` tables)."""
+    run, _, scores = str(item).partition("=")
+    return Path(run), Path(scores or run)
+
+
 def collect(run_dirs: Iterable[str | Path]) -> list[dict]:
-    """One record per (run, scored step): ID_FIELDS, the method's metrics, ``gt_jitter``, ``excess_jitter``."""
+    """One record per (run, scored step): ID_FIELDS, the method's metrics, ``gt_jitter``,
+    ``excess_jitter``, ``mpjpe@SOURCE`` per source (when the table has several) and ``table``
+    (the scored folder). ``run_dirs``: ``RUN`` or ``RUN=SCORES`` items (:func:`run_and_scores`)."""
     import yaml
 
     from ..training.budget import budget_checkpoint_name, read_budgets  # imports Lightning
 
     records = []
-    for run in map(Path, run_dirs):
+    for run, scores in map(run_and_scores, run_dirs):
         if not (run / "config.yaml").is_file():
             raise FileNotFoundError(f"{run}: no config.yaml (not a run folder)")
         cfg = yaml.safe_load((run / "config.yaml").read_text())
         method, seed = str(cfg["method"]), int(cfg["train"]["seed"])
         for budget in read_budgets(run):
-            path = run / Path(budget_checkpoint_name(budget["step"])).stem / "metrics.json"
+            folder = scores / Path(budget_checkpoint_name(budget["step"])).stem
+            path = folder / "metrics.json"
             if not path.is_file():
                 continue  # not scored yet (a run in progress)
             try:
@@ -61,15 +81,31 @@ def collect(run_dirs: Iterable[str | Path]) -> list[dict]:
             except (ValueError, KeyError, TypeError, AttributeError, StopIteration) as err:
                 raise ValueError(f"{path}: not the metrics.json of test --out ({err!r})") from None
             records.append({"method": method, "seed": seed, "run": run.name, "step": int(budget["step"]),
-                            "train_s": float(budget["train_s"]), **metrics,
-                            "gt_jitter": gt_jitter, "excess_jitter": metrics["jitter"] - gt_jitter})
+                            "train_s": float(budget["train_s"]), **metrics, **_source_mpjpe(folder, method),
+                            "gt_jitter": gt_jitter, "excess_jitter": metrics["jitter"] - gt_jitter,
+                            TABLE_FIELD: str(folder)})
     return sorted(records, key=lambda r: (r["method"], r["step"], r["seed"]))
+
+
+def _source_mpjpe(folder: Path, method: str) -> dict[str, float]:
+    """{``mpjpe@SOURCE``: cm} from ``test``'s metrics_by_source.json (none for a one-source table)."""
+    path = folder / "metrics_by_source.json"
+    if not path.is_file():
+        return {}
+    by_source = json.loads(path.read_text())
+    return {f"{SOURCE_MPJPE}{source}": float(rows[method]["mpjpe"])
+            for source, rows in sorted(by_source.items()) if method in rows} if len(by_source) > 1 else {}
+
+
+def sources(records: list[dict]) -> list[str]:
+    """The sources the records have an MPJPE of, in name order."""
+    return sorted({k[len(SOURCE_MPJPE):] for r in records for k in r if k.startswith(SOURCE_MPJPE)})
 
 
 def _fields(records: list[dict]) -> list[str]:
     metrics = [k for k in paper.METRICS if any(k in r for r in records)]
-    extra = sorted({k for r in records for k in r} - {*ID_FIELDS, *metrics, "gt_jitter", "excess_jitter"})
-    return [*ID_FIELDS, *metrics, *extra, "gt_jitter", "excess_jitter"]
+    extra = sorted({k for r in records for k in r} - {*ID_FIELDS, *metrics, "gt_jitter", "excess_jitter", TABLE_FIELD})
+    return [*ID_FIELDS, *metrics, *extra, "gt_jitter", "excess_jitter", TABLE_FIELD]
 
 
 def records_csv(records: list[dict]) -> str:
@@ -86,10 +122,11 @@ def records_from_csv(path: str | Path) -> list[dict]:
     if not path.is_file():
         raise FileNotFoundError(f"no budget records at {path} (python -m had_lightning budget --out {path.parent})")
     out = []
+    strings = ("method", "run", TABLE_FIELD)
     for item in csv.DictReader(io.StringIO(path.read_text())):
-        record = {k: float(v) for k, v in item.items() if v != "" and k not in ("method", "run")}
-        out.append(record | {"method": item["method"], "run": item["run"], "seed": int(record["seed"]),
-                             "step": int(record["step"])})
+        record = {k: float(v) for k, v in item.items() if v != "" and k not in strings}
+        out.append(record | {k: item[k] for k in strings if item.get(k)} |
+                   {"seed": int(record["seed"]), "step": int(record["step"])})
     return out
 
 
@@ -134,6 +171,13 @@ class StepComparison:
 class BudgetTable:
     rows: list[BudgetRow]
     comparisons: list[StepComparison]
+    sources: list[str] = field(default_factory=list)  # the per-source MPJPE columns
+
+    @property
+    def columns(self) -> dict[str, tuple[str, str]]:
+        """Each row's stats key -> (name, unit): QUANTITIES, then MPJPE per source."""
+        name, unit = paper.METRICS["mpjpe"]
+        return {**QUANTITIES, **{f"{SOURCE_MPJPE}{s}": (f"{name} {s}", unit) for s in self.sources}}
 
     def row(self, method: str, step: int) -> BudgetRow | None:
         return next((r for r in self.rows if (r.method, r.step) == (method, step)), None)
@@ -167,12 +211,12 @@ class BudgetTable:
         return "\n".join(lines)
 
     def to_markdown(self, digits: int = 2) -> str:
-        head = ["method", "steps", *(f"{name} ({unit})" for name, unit in QUANTITIES.values()), "seeds"]
+        head = ["method", "steps", *(f"{name} ({unit})" for name, unit in self.columns.values()), "seeds"]
         lines = ["**Budget curve: test metrics at each optimiser-step budget (mean ± std over seeds)**", "",
                  "| " + " | ".join(head) + " |", "|---|" + "---:|" * (len(head) - 1)]
         for r in self.rows:
             cells = [paper.DISPLAY.get(r.method, r.method), str(r.step),
-                     *(s.format(digits) if s else "–" for s in r.stats.values()), str(r.n)]
+                     *(r.stats[k].format(digits) if r.stats.get(k) else "–" for k in self.columns), str(r.n)]
             lines.append("| " + " | ".join(cells) + " |")
         verdict = {True: "met", False: "not met", None: "–"}
         number = lambda v: "–" if v is None else f"{v:.3f}"  # noqa: E731
@@ -198,10 +242,11 @@ def summarize(records: list[dict]) -> BudgetTable:
     groups: dict[tuple[str, int], list[dict]] = {}
     for r in records:
         groups.setdefault((r["method"], r["step"]), []).append(r)
+    per_source = [f"{SOURCE_MPJPE}{s}" for s in sources(records)]
     rows = [BudgetRow(m, s, {"train_min": Stat.of(r["train_s"] / 60 for r in rs),
-                             **{k: Stat.of(r.get(k) for r in rs) for k in list(QUANTITIES)[1:]}})
+                             **{k: Stat.of(r.get(k) for r in rs) for k in [*list(QUANTITIES)[1:], *per_source]}})
             for (m, s), rs in sorted(groups.items(), key=lambda kv: (kv[0][0] != HAD, kv[0]))]
-    table = BudgetTable(rows, [])
+    table = BudgetTable(rows, [], sources(records))
     for step in sorted({s for m, s in groups if m == HAD}):
         had, agrol, ap = (table.row(m, step) for m in (HAD, AGROL, AVATARPOSER))
         if agrol is None and ap is None:
@@ -212,6 +257,73 @@ def summarize(records: list[dict]) -> BudgetTable:
             _ratio(stat(had, "excess_jitter"), stat(agrol, "excess_jitter")),
             _ratio(stat(had, "mpjpe"), stat(ap, "mpjpe")), "/".join(str(r.n if r else 0) for r in (had, agrol, ap))))
     return table
+
+
+# ---- paired: HAD against each baseline at each step -----------------------------------
+#: The metrics :func:`paired_at_steps` pairs by default.
+PAIRED_METRICS = ("mpjpe", "jitter")
+
+
+@dataclass
+class PairedStep:
+    """HAD − ``baseline`` at ``step`` on ``source`` ("all": every take), per metric."""
+
+    step: int
+    baseline: str
+    source: str
+    results: dict[str, PairedResult]
+
+
+def paired_at_steps(records: list[dict], metrics: tuple[str, ...] = PAIRED_METRICS) -> list[PairedStep]:
+    """At each step where HAD and a baseline both have scored tables with ``per_take.json``:
+    mean(HAD − baseline) over the takes both scored and the seeds each has, with its paired
+    bootstrap 95 % interval (``evaluation.paired``), on every take and on each source."""
+    from ..evaluation.paired import by_source, common_takes, compare
+    from ..evaluation.per_source import read_per_take
+
+    take_sources: dict[str, str] = {}  # take -> source, as test's per_take.json files say
+
+    def seeds(method: str, step: int) -> list[dict]:
+        out = []
+        for r in records:
+            path = Path(r.get(TABLE_FIELD, "")) / "per_take.json"
+            if (r["method"], r["step"]) == (method, step) and r.get(TABLE_FIELD) and path.is_file():
+                values, found = read_per_take(json.loads(path.read_text()))
+                take_sources.update(found)
+                if values.get(method):
+                    out.append(values[method])
+        return out
+
+    out = []
+    for step in sorted({r["step"] for r in records if r["method"] == HAD}):
+        had = seeds(HAD, step)
+        for baseline in BASELINES:
+            other = seeds(baseline, step)
+            takes = common_takes([*had, *other]) if had and other else []
+            if len(takes) < 2:
+                continue
+            groups = by_source(takes, take_sources)
+            for source, group in [("all", takes), *(groups.items() if len(groups) > 1 else [])]:
+                if len(group) >= 2:
+                    out.append(PairedStep(step, baseline, source, {m: compare(had, other, m, group) for m in metrics}))
+    return out
+
+
+def paired_markdown(steps: list[PairedStep], digits: int = 2) -> str:
+    """The paired table: one line per step, baseline and source."""
+    if not steps:
+        return ""
+    metrics = list(steps[0].results)
+    head = ["steps", "HAD − baseline", "takes", *(f"{paper.METRICS[m][0]} [95 %]" for m in metrics), "seeds HAD/baseline"]
+    lines = ["**HAD − each baseline at equal steps, paired over the same takes (and the seeds each has)**", "",
+             "| " + " | ".join(head) + " |", "|---:|---|---|" + "---|" * len(metrics) + "---|"]
+    for p in steps:
+        first = next(iter(p.results.values()))
+        cells = [str(p.step), paper.DISPLAY.get(p.baseline, p.baseline), f"{p.source} ({first.takes})",
+                 *(f"{r.difference:+.{digits}f} [{r.low:+.{digits}f}, {r.high:+.{digits}f}] {r.verdict.value}"
+                   for r in p.results.values()), f"{first.seeds[0]}/{first.seeds[1]}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 # ---- figure ----------------------------------------------------------------------------
@@ -257,6 +369,12 @@ def plot(records: list[dict], path: str | Path) -> Path:
     return path
 
 
+def markdown(records: list[dict]) -> str:
+    """budget.md: the curve's tables, then the paired table where the scored folders have per-take files."""
+    paired = paired_markdown(paired_at_steps(records))
+    return summarize(records).to_markdown() + (f"\n\n{paired}" if paired else "")
+
+
 def write(records: list[dict], out: str | Path, figure: str | Path | None = None) -> list[Path]:
     """``OUT/budget.csv`` (the records: every number), ``OUT/budget.md`` (the tables), the figure
     (default ``OUT/budget_curve.png``)."""
@@ -264,5 +382,5 @@ def write(records: list[dict], out: str | Path, figure: str | Path | None = None
     out.mkdir(parents=True, exist_ok=True)
     csv_path, md = out / "budget.csv", out / "budget.md"
     csv_path.write_text(records_csv(records))
-    md.write_text(summarize(records).to_markdown() + "\n")
+    md.write_text(markdown(records) + "\n")
     return [csv_path, md, plot(records, figure or out / "budget_curve.png")]

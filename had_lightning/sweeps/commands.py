@@ -90,7 +90,7 @@ def _budget(args: argparse.Namespace) -> int:
         print(f"error: no scored step in {len(args.runs)} run folder(s): each needs budgets.jsonl and "
               "step_NNNNNN/metrics.json (test --ckpt .../step_NNNNNN.ckpt --out RUN/step_NNNNNN)", file=sys.stderr)
         return 2
-    print(budget.summarize(records).to_markdown())
+    print(budget.markdown(records))
     print("-> " + ", ".join(str(p) for p in budget.write(records, args.out, args.figure)))
     return 0
 
@@ -140,7 +140,8 @@ def register(commands) -> None:
     table.set_defaults(func=_table)
 
     curve = commands.add_parser("budget", help="the budget curve: test metrics against training steps and minutes")
-    curve.add_argument("--runs", nargs="+", required=True, help="budget run folders (runs/budget/*/)")
+    curve.add_argument("--runs", nargs="+", required=True,
+                       help="budget run folders (runs/budget/*/), each RUN or RUN=SCORES (its step_NNNNNN/ tables elsewhere)")
     curve.add_argument("--out", required=True,
                        help="write OUT/budget.csv (every record) and OUT/budget.md (the tables)")
     curve.add_argument("--figure", help="the figure's PNG (default: OUT/budget_curve.png)")

@@ -33,6 +33,7 @@ from ..config import (EVAL_OVERRIDE_GROUPS, ConfigError, ExperimentConfig, Logge
 from .. import inference, provenance
 from ..data.cache import load_manifest, prepare
 from ..data.dataset import MotionCache
+from ..data.features import shifted
 from ..data.splits import load_split
 from ..evaluation import EvalResult, MeanPosePredictor, evaluate, evaluate_ground_truth, render_table
 from ..evaluation.loop import IK_SUFFIX, predict_sequences, score
@@ -366,12 +367,14 @@ def test(checkpoint: str | Path, cache_dir: str | None = None, split: str = "tes
     sequences = cache.split_features(split)
     if not sequences:
         raise ValueError(f"{cache.root} has no {split!r} takes")
+    if cfg.eval.shift_m:  # a probe, not the protocol: each take moved across the room
+        sequences = [shifted(s, cfg.eval.shift_m) for s in sequences]
     if out is not None:  # what the table will be of, checked against what the folder holds
         names = methods or module.method_names()
         rows = [*names, *([f"{n}{IK_SUFFIX}" for n in names] if cfg.eval.arm_ik else []), "mean pose", "GT"]
         scored = ScoredOn(weights_stamp(module.state_dict()), portable(str(cache.root)), split,
                           [s.name for s in sequences], rows, to_container(cfg)["sampler"], cfg.eval.seed,
-                          record=score_record(module, cache, names))
+                          record=score_record(module, cache, names), shift_m=cfg.eval.shift_m)
         if not force:
             check_same_table(out, scored, own)
     results = _score(module, sequences, cache.offsets, cfg, methods, progress=progress)

@@ -52,6 +52,7 @@ class ScoredOn:
     # file, step and epoch; each row's sampling plan; the split's hashes). Not compared:
     # the same table scored again by another command or commit is still the same table.
     record: dict | None = None
+    shift_m: float = 0.0  # eval.shift_m: each take moved this far across the room (0: the protocol)
 
     def write(self, folder: Path) -> None:
         (folder / SIDECAR).write_text(json.dumps(asdict(self), indent=1, allow_nan=False) + "\n")
@@ -109,6 +110,8 @@ class ScoredOn:
                 f"sampler.{k}={now[k]}, the table's {old[k]}" for k in changed) + ")")
         if self.eval_seed != new.eval_seed:
             out.append(f"another eval.seed ({new.eval_seed}, the table's {self.eval_seed})")
+        if self.shift_m != new.shift_m:
+            out.append(f"another eval.shift_m ({new.shift_m}, the table's {self.shift_m})")
         return out
 
 
