@@ -193,3 +193,26 @@ def test_scores_kept_elsewhere_give_per_source_columns_and_paired_intervals(tmp_
     back = budget.records_from_csv(tmp_path / "out" / "budget.csv")  # the notebook's records pair alike
     assert [p.results["mpjpe"].difference for p in budget.paired_at_steps(back)] == \
         pytest.approx([p.results["mpjpe"].difference for p in budget.paired_at_steps(records)])
+
+
+def test_cooled_fits_are_points_of_their_own(runs, tmp_path):
+    """A cooldown branch (train.optim.cooldown_steps > 0) is an annealed budget point: its last
+    step from its budget log, or, for one made before fits logged it, from train.max_steps
+    without a train time; its table may be SCORES itself."""
+    old = tmp_path / "had_s0_cool_000512"
+    old.mkdir()
+    (old / "config.yaml").write_text(to_yaml(load_config([], ["train.seed=0", "train.max_steps=589",
+                                                              "train.optim.cooldown_steps=77", f"run_dir={old}"])))
+    scores = tmp_path / "scores" / "cool_000512"
+    scores.mkdir(parents=True)
+    row = {k: 1.0 for k in METRIC_KEYS} | {"mpjpe": 2.5, "jitter": 4.5}
+    (scores / "metrics.json").write_text(json.dumps({"had": row, "GT": {"jitter": GT_JITTER}}))
+    records = budget.collect([*runs, f"{old}={scores}"])
+    cooled = next(r for r in records if r["run"] == old.name)
+    assert (cooled["step"], cooled["train_s"], cooled["cooled"], cooled["mpjpe"]) == (589, None, 1.0, 2.5)
+    assert all(r["cooled"] == 0.0 for r in records if r is not cooled)
+    table = budget.summarize(records)
+    assert table.row("had", 589).cooled and not table.row("had", 512).cooled
+    assert "| HAD | 589 (cooled) | – | 2.50 | 0.50 | 4.50 | 1 |" in table.to_markdown()
+    back = budget.records_from_csv(budget.write(records, tmp_path / "out")[0])  # and the figure draws it
+    assert budget.summarize(back).to_markdown() == table.to_markdown()

@@ -12,6 +12,7 @@ import torch
 
 from had_lightning.config import ConfigError, load_config
 from had_lightning.threads import torch_threads
+from had_lightning.training.budget import read_budgets
 from had_lightning.training.run import check_batch, training_processes
 from had_lightning.training.schedule import cooldown_for, lr_factor
 
@@ -125,6 +126,12 @@ def test_cooldown_command_anneals_a_step_checkpoint_as_a_fresh_fit(prepared_cach
     branch = tmp_path / "long_cool_000004"  # beside the run, named for the step
     ours, theirs = _weights(branch), _weights(fresh)
     assert all(torch.equal(ours[k], theirs[k]) for k in ours)
+    # The annealed fit is a budget point of its own: its last step is logged (no step
+    # checkpoint of its own), its training clock going on from the branch point's.
+    (start,), (end,) = read_budgets(long), read_budgets(branch)
+    assert start["step"] == 4 and end["step"] == 6 and end["train_s"] > start["train_s"] > 0
+    assert not list((branch / "checkpoints").glob("step_*.ckpt"))
+    assert [r["step"] for r in read_budgets(fresh)] == [6]  # any fit that ends in a cooldown
 
 
 class _KillAtStep(L.Callback):

@@ -38,6 +38,8 @@ EXCESS_JITTER_RATIO_TARGET = 0.20
 ID_FIELDS = ("method", "seed", "run", "step", "train_s")
 #: The record's string fields besides ``method`` and ``run``: the scored table's folder.
 TABLE_FIELD = "table"
+#: 1.0 for a record of a fit that ended in a cooldown (an annealed point), 0.0 for a constant-lr one.
+COOLED = "cooled"
 #: A record's MPJPE on one source: ``mpjpe@cmu``, ``mpjpe@bandai2`` (cm).
 SOURCE_MPJPE = "mpjpe@"
 #: The baselines HAD is paired against at each step (the config's Method values).
@@ -68,8 +70,14 @@ def collect(run_dirs: Iterable[str | Path]) -> list[dict]:
             raise FileNotFoundError(f"{run}: no config.yaml (not a run folder)")
         cfg = yaml.safe_load((run / "config.yaml").read_text())
         method, seed = str(cfg["method"]), int(cfg["train"]["seed"])
-        for budget in read_budgets(run):
+        cooled = int(cfg["train"].get("optim", {}).get("cooldown_steps") or 0) > 0
+        budgets = read_budgets(run)
+        if cooled and not budgets:  # a cooldown made before fits logged their last step: no train time
+            budgets = [{"step": int(cfg["train"]["max_steps"]), "train_s": None}]
+        for budget in budgets:
             folder = scores / Path(budget_checkpoint_name(budget["step"])).stem
+            if cooled and not folder.is_dir() and (scores / "metrics.json").is_file():
+                folder = scores  # a cooldown's one table, scored straight into SCORES
             path = folder / "metrics.json"
             if not path.is_file():
                 continue  # not scored yet (a run in progress)
@@ -80,8 +88,9 @@ def collect(run_dirs: Iterable[str | Path]) -> list[dict]:
                 metrics = {k: float(v) for k, v in row.items()}
             except (ValueError, KeyError, TypeError, AttributeError, StopIteration) as err:
                 raise ValueError(f"{path}: not the metrics.json of test --out ({err!r})") from None
+            train_s = None if budget["train_s"] is None else float(budget["train_s"])
             records.append({"method": method, "seed": seed, "run": run.name, "step": int(budget["step"]),
-                            "train_s": float(budget["train_s"]), **metrics, **_source_mpjpe(folder, method),
+                            "train_s": train_s, **metrics, **_source_mpjpe(folder, method), COOLED: float(cooled),
                             "gt_jitter": gt_jitter, "excess_jitter": metrics["jitter"] - gt_jitter,
                             TABLE_FIELD: str(folder)})
     return sorted(records, key=lambda r: (r["method"], r["step"], r["seed"]))
@@ -112,7 +121,8 @@ def records_csv(records: list[dict]) -> str:
     buf = io.StringIO()
     writer = csv.DictWriter(buf, _fields(records), restval="", lineterminator="\n")
     writer.writeheader()
-    writer.writerows({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()} for r in records)
+    writer.writerows({k: (f"{v:.6g}" if isinstance(v, float) else "" if v is None else v) for k, v in r.items()}
+                     for r in records)
     return buf.getvalue()
 
 
@@ -138,6 +148,11 @@ class BudgetRow:
     method: str
     step: int
     stats: dict[str, Stat | None]
+    cooled: bool = False  # the seeds' fits ended in a cooldown (annealed), not at a constant lr
+
+    @property
+    def label(self) -> str:
+        return f"{self.step} (cooled)" if self.cooled else str(self.step)
 
     @property
     def n(self) -> int:
@@ -215,7 +230,7 @@ class BudgetTable:
         lines = ["**Budget curve: test metrics at each optimiser-step budget (mean ± std over seeds)**", "",
                  "| " + " | ".join(head) + " |", "|---|" + "---:|" * (len(head) - 1)]
         for r in self.rows:
-            cells = [paper.DISPLAY.get(r.method, r.method), str(r.step),
+            cells = [paper.DISPLAY.get(r.method, r.method), r.label,
                      *(r.stats[k].format(digits) if r.stats.get(k) else "–" for k in self.columns), str(r.n)]
             lines.append("| " + " | ".join(cells) + " |")
         verdict = {True: "met", False: "not met", None: "–"}
@@ -243,8 +258,10 @@ def summarize(records: list[dict]) -> BudgetTable:
     for r in records:
         groups.setdefault((r["method"], r["step"]), []).append(r)
     per_source = [f"{SOURCE_MPJPE}{s}" for s in sources(records)]
-    rows = [BudgetRow(m, s, {"train_min": Stat.of(r["train_s"] / 60 for r in rs),
-                             **{k: Stat.of(r.get(k) for r in rs) for k in [*list(QUANTITIES)[1:], *per_source]}})
+    minutes = lambda r: None if r.get("train_s") is None else r["train_s"] / 60  # noqa: E731
+    rows = [BudgetRow(m, s, {"train_min": Stat.of(minutes(r) for r in rs),
+                             **{k: Stat.of(r.get(k) for r in rs) for k in [*list(QUANTITIES)[1:], *per_source]}},
+                      cooled=any(r.get(COOLED) for r in rs))
             for (m, s), rs in sorted(groups.items(), key=lambda kv: (kv[0][0] != HAD, kv[0]))]
     table = BudgetTable(rows, [], sources(records))
     for step in sorted({s for m, s in groups if m == HAD}):
@@ -338,14 +355,20 @@ def png(records: list[dict]) -> bytes:
     FigureCanvasAgg(fig)
     axes = fig.subplots(2, 2)
     for i, method in enumerate(dict.fromkeys(r.method for r in table.rows)):
-        rows = [r for r in table.rows if r.method == method and r.stats["mpjpe"] is not None]
-        minutes = [r.stats["train_min"] for r in rows]
-        for row_axes, key in zip(axes, ("mpjpe", "excess_jitter")):
-            ys = [r.stats[key] for r in rows]
-            for ax, xs, xerr in ((row_axes[0], [r.step for r in rows], None),
-                                 (row_axes[1], [m.mean for m in minutes], [m.std or 0 for m in minutes])):
-                ax.errorbar(xs, [y.mean for y in ys], yerr=[y.std or 0 for y in ys], xerr=xerr, marker="o",
-                            capsize=2, color=f"C{i}", label=paper.DISPLAY.get(method, method))
+        name = paper.DISPLAY.get(method, method)
+        for cooled, style in ((False, {"marker": "o"}), (True, {"marker": "*", "markersize": 10, "ls": "none"})):
+            rows = [r for r in table.rows if r.method == method and r.cooled == cooled and r.stats["mpjpe"] is not None]
+            if not rows:
+                continue
+            timed = [r for r in rows if r.stats["train_min"] is not None]
+            label = f"{name} cooled" if cooled else name
+            for row_axes, key in zip(axes, ("mpjpe", "excess_jitter")):
+                for ax, pts, xs, xerr in ((row_axes[0], rows, [r.step for r in rows], None),
+                                          (row_axes[1], timed, [r.stats["train_min"].mean for r in timed],
+                                           [r.stats["train_min"].std or 0 for r in timed])):
+                    if pts:
+                        ax.errorbar(xs, [r.stats[key].mean for r in pts], yerr=[r.stats[key].std or 0 for r in pts],
+                                    xerr=xerr, capsize=2, color=f"C{i}", label=label, **style)
     steps = sorted({r.step for r in table.rows})
     for (steps_ax, minutes_ax), key in zip(axes, ("mpjpe", "excess_jitter")):
         name, unit = QUANTITIES[key]

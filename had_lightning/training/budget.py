@@ -31,11 +31,14 @@ def budget_checkpoint_name(step: int) -> str:
 
 
 class BudgetCheckpoints(L.Callback):
-    """Keep a full checkpoint every ``every_n_steps`` optimiser steps (0: none)."""
+    """Keep a full checkpoint every ``every_n_steps`` optimiser steps (0: none). With
+    ``log_last`` (a fit that ends in a cooldown: an annealed budget point of its own) the last
+    step is also logged, without a checkpoint of its own (``last.ckpt`` is it)."""
 
-    def __init__(self, run_dir: str | Path, every_n_steps: int) -> None:
+    def __init__(self, run_dir: str | Path, every_n_steps: int, log_last: bool = False) -> None:
         self.run_dir = Path(run_dir)
         self.every_n_steps = every_n_steps
+        self.log_last = log_last
         self.train_s = 0.0  # training seconds so far (kept in the checkpoint: resumes go on counting)
         self._mark: float | None = None
         self._pending = False  # a budget reached at an epoch's last batch, kept at the epoch's end
@@ -58,10 +61,18 @@ class BudgetCheckpoints(L.Callback):
         if self._pending:
             self._keep(trainer)
 
+    def on_train_end(self, trainer: L.Trainer, pl_module) -> None:
+        step = trainer.global_step
+        if self.log_last and step > 0 and step not in {r["step"] for r in read_budgets(self.run_dir)}:
+            self._log(trainer, step)
+
     def _keep(self, trainer: L.Trainer) -> None:
         self._pending = False
         step = trainer.global_step
         trainer.save_checkpoint(str(self.run_dir / "checkpoints" / budget_checkpoint_name(step)))
+        self._log(trainer, step)
+
+    def _log(self, trainer: L.Trainer, step: int) -> None:
         if trainer.is_global_zero:
             with open(self.run_dir / BUDGET_LOG, "a") as f:
                 f.write(json.dumps({"step": step, "train_s": round(self.train_s, 2)}, allow_nan=False) + "\n")

@@ -246,7 +246,7 @@ def fit(cfg: ExperimentConfig, callbacks: list[L.Callback] = (), launch: bool = 
         num_nodes=t.num_nodes, log_every_n_steps=t.log_every_n_steps, enable_progress_bar=t.enable_progress_bar,
         deterministic=t.deterministic, gradient_clip_val=cfg.train.optim.grad_clip or None,
         callbacks=[FiniteGuard(cfg.train.on_nonfinite, ckpt_dir / LAST),  # first: before any checkpoint of a step
-                   validation, *callbacks, curve, BudgetCheckpoints(run_dir, cfg.train.keep_every_n_steps), best,
+                   validation, *callbacks, curve, BudgetCheckpoints(run_dir, cfg.train.keep_every_n_steps, log_last=cfg.train.optim.cooldown_steps > 0), best,
                    ResumeCheckpoint(ckpt_dir, cfg.train.checkpoint_every_n_steps)],
         logger=_loggers(cfg, run_dir, resume), limit_val_batches=0,
         num_sanity_val_steps=0, enable_model_summary=t.enable_progress_bar,
