@@ -13,9 +13,12 @@
 # so run it in parts (--only recipe=plain --only fold=bandai2_to_cmu,cmu_subjects), resuming
 # across sessions (a killed trial resumes from its last.ckpt). The HAD and AGRoL cells of the
 # cmu_to_bandai2 fold were also trained by hand with the same overrides (runs/remedies,
-# RESULTS.md "Remedies for new motion"), in fit's two processes (a trial trains in one).
+# RESULTS.md "Remedies for new motion"), in fit's two processes. A trial trains as the fit
+# command does (fit_in: command: two DDP processes here, 1.2x one process's samples/s); the
+# trials run before fit_in existed trained in the worker's one process.
 name: table5_folds
 kind: train
+fit_in: command
 table: table5
 metric: mpjpe
 direction: minimize

@@ -249,6 +249,7 @@ SLOW: dict[str, str] = {
     "test_sweep_storage.py::test_only_narrows_a_grid_sweep_for_its_workers_too": "30 s",
     "test_sweep_storage.py::test_postgresql_server_with_two_workers": "29 s",
     "test_sweeps.py::test_evaluate_sweep_table3_scores_each_plan_without_training": "25 s",
+    "test_sweeps.py::test_a_trial_can_train_as_the_fit_command_in_its_own_processes": "35-85 s (two DDP processes)",
     "test_notebooks.py::test_notebook_runs": "12-17 s each, 72 s (fast: the budget notebook)",
     # apps: subprocesses stopped by SIGTERM, the stream command, ONNX Runtime, the demo
     # (fast: the SIGTERM during reconstruct, the exported ONNX graphs checked in-process)

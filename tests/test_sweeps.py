@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import shlex
 from dataclasses import replace
 from pathlib import Path
 
@@ -449,6 +450,37 @@ def test_a_retried_train_trial_resumes_in_its_run_folder(small_cache, tmp_path, 
     assert Path(record["folder"]) == folder and starts == [0, 1]  # same folder, resumed at epoch 1
     epochs = [json.loads(line)["epoch"] for line in (folder / "val_history.jsonl").read_text().splitlines()]
     assert epochs == sorted(set(epochs)) and epochs[-1] == 1  # one history, no duplicates
+
+
+def test_a_trial_can_train_as_the_fit_command_in_its_own_processes(small_cache, tmp_path, monkeypatch, capfd):
+    """fit_in: command: the trial's fit is ``python -m had_lightning fit OVERRIDES`` in a child,
+    which trains as the command does (two DDP processes on this >= 2-core CPU), never the fit
+    of the worker's process; the trial then tests its best checkpoint as any train trial."""
+    import had_lightning.training.run as run_file
+    from had_lightning.sweeps.launch import open_storage, open_study
+    from had_lightning.sweeps.spec import FitIn
+
+    def not_here(*args, **kwargs):
+        raise AssertionError("the trial's fit ran in the worker's process")
+
+    monkeypatch.setattr(run_file, "fit", not_here)
+    spec = replace(only(load_spec("table2_components"), "row", "lsm"), seeds=[0], fit_in=FitIn.command)
+    extra = tiny(small_cache, "data.samples_per_epoch=32")
+    quiet_optuna()
+    study = open_study(spec, open_storage(f"journal:{tmp_path / 'j.log'}"), extra=extra)
+    trial = study.ask()
+    value = Objective(spec, tmp_path / "runs", extra)(trial)
+    (record,) = trial.user_attrs["records"]
+    folder = Path(record["folder"])
+    assert (folder / "checkpoints" / "best.ckpt").is_file() and math.isfinite(value)
+    assert math.isfinite(record["metrics"]["test"]["han_sp"]["mpjpe"])
+    assert shlex.split(record["commands"][0]) == ["python", "-m", "had_lightning", "fit",
+                                                  *spec.overrides_for({"row": "lsm"}, extra), "train.seed=0",
+                                                  f"run_dir={folder}"]
+    out = capfd.readouterr()
+    assert "MEMBER: 2/2" in out.out + out.err  # Lightning's DDP start-up line of the second process
+    with pytest.raises(SpecError, match="no pruner"):
+        parse_spec({"name": "x", "kind": "train", "fit_in": "command", "pruner": "median"})
 
 
 def test_table5_folds_hold_out_a_dataset_or_whole_performers():

@@ -7,8 +7,9 @@ metrics per split). The same record goes into the trial's ``records`` user attri
 the tables can be built from the study or from the folders alike, and each metric is also
 a user attribute of its own (``val/mpjpe``, ``test/jitter``, ...: optuna-dashboard's columns).
 
-- ``train``: ``fit(load_config([], overrides + [run_dir=…]))``, then ``test`` of its
-  best checkpoint on ``test_split``. The objective is the val metric at the best
+- ``train``: ``fit(load_config([], overrides + [run_dir=…]))`` (with ``fit_in: command``
+  the ``fit`` command in a child process instead: its two DDP processes, no pruning), then
+  ``test`` of its best checkpoint on ``test_split``. The objective is the val metric at the best
   checkpoint (``val_history.jsonl``), never the test one. A killed trial's retry has
   the same params, so the same folder (:func:`spec.run_slug`), and its ``fit`` resumes
   from that folder's ``last.ckpt`` as a re-run ``fit`` does.
@@ -35,7 +36,7 @@ from typing import Any
 import optuna
 
 from .report import metric_attrs
-from .spec import SEED_PARAM, Distribution, SamplerKind, SweepKind, SweepSpec, run_slug
+from .spec import SEED_PARAM, Distribution, FitIn, SamplerKind, SweepKind, SweepSpec, run_slug
 
 #: The sampler plans an evaluate trial can score, by ``sampler.phases`` value (PhasePlan).
 PLAN_METHODS = ("had", "pmr_only", "amr_only")
@@ -176,7 +177,10 @@ class Objective:
         callbacks = []
         if trial is not None and spec.pruner.kind.value != "none":
             callbacks.append(OptunaPruning(trial, f"val/{method}/{spec.metric}"))
-        fit(cfg, callbacks=callbacks)
+        if spec.fit_in is FitIn.command:  # the fit command itself, in a child process (FitIn)
+            fit_command(overrides)
+        else:
+            fit(cfg, callbacks=callbacks)
         val = best_validation(folder, method)
         ckpt = folder / "checkpoints" / "best.ckpt"
         out = folder / spec.test_split
@@ -237,6 +241,17 @@ class Objective:
             for step in range(3):
                 trial.report(values[self.spec.metric] * (1 + 0.5 / (step + 1)), step=step)
         return method, values[self.spec.metric], metrics, sampler, [f"(synthetic) {' '.join(overrides)}"]
+
+
+def fit_command(overrides: list[str]) -> None:
+    """``python -m had_lightning fit OVERRIDES`` in a child process, its output this one's;
+    RuntimeError when it fails (the trial fails and is retried, resuming its run folder)."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "had_lightning", "fit", *overrides], check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"{cli_command('fit', *overrides)} exited with {done.returncode}")
 
 
 def _keep(tested: dict[str, dict[str, float]], method: str) -> dict[str, dict[str, float]]:

@@ -57,6 +57,14 @@ class SamplerKind(str, Enum):
     tpe = "tpe"
 
 
+class FitIn(str, Enum):
+    """Where a train trial's fit runs."""
+
+    process = "process"  # in the worker's own process: pruning callbacks can see it (tests too)
+    command = "command"  # the ``fit`` command in a child process: its default way of training
+    # (two DDP processes on a >= 2-core CPU, 1.2x one process's samples/s, bench.json), no pruning
+
+
 class Direction(str, Enum):
     minimize = "minimize"
     maximize = "maximize"
@@ -107,6 +115,7 @@ class SweepSpec:
     # whole split is too slow. Its rows are marked as such in the tables.
     takes: list[str] = field(default_factory=list)
     test_split: str = "test"  # train: the split the best checkpoint is tested on
+    fit_in: FitIn = FitIn.process  # train: where each trial's fit runs (FitIn)
     seconds: float = 0.0  # synthetic: how long a trial pretends to work
     description: str = ""
     source: str = ""  # the file it came from
@@ -218,7 +227,7 @@ def run_slug(label: str, seed: int, overrides: list[str]) -> str:
 
 
 _KNOWN = {"name", "kind", "metric", "direction", "sampler", "table", "overrides", "seeds", "space", "n_trials",
-          "pruner", "checkpoint", "cache_dir", "splits", "takes", "test_split", "seconds", "description"}
+          "pruner", "checkpoint", "cache_dir", "splits", "takes", "test_split", "seconds", "description", "fit_in"}
 
 
 def _enum(cls, value, where: str):
@@ -268,6 +277,10 @@ def parse_spec(data: dict, source: str = "") -> SweepSpec:
                                   for opts in axis.values() if isinstance(opts, list) for o in opts]:
         if "=" not in item:
             raise SpecError(f"{where}: override {item!r} is not key=value")
+    spec.fit_in = _enum(FitIn, data.get("fit_in", "process"), f"{where}: fit_in")
+    if spec.fit_in is FitIn.command and (spec.kind is not SweepKind.train or spec.pruner.kind is not PrunerKind.none):
+        raise SpecError(f"{where}: fit_in: command runs a train sweep's fits as the fit command, which no pruner "
+                        "can stop: use it with kind: train and no pruner")
     if spec.kind is SweepKind.evaluate and not spec.checkpoint:
         raise SpecError(f"{where}: an evaluate sweep needs 'checkpoint'")
     if spec.sampler is SamplerKind.tpe and spec.n_trials is None:
