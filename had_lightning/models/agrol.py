@@ -13,6 +13,7 @@ from torch import Tensor, nn
 
 from ..geometry.skeleton import MOTION_DIM, SPARSE_DIM
 from .blocks import BasicBlock, TimestepEmbedder
+from .input_frame import InputFrame, network_input
 
 
 @dataclass
@@ -25,6 +26,8 @@ class AGRoLConfig:
     # AGRoL's 7.48 M parameters are met by a plain sinusoid (blocks.TimestepEmbedder);
     # True adds a 2-layer MLP (+0.53 M). Unused by AGRoL-MLP, which has no step.
     time_mlp: bool = False
+    # Where the trackers' positions are seen from (input_frame.py); AGRoL's own: the room.
+    input_frame: InputFrame = InputFrame.world
 
 
 class AGRoL(nn.Module):
@@ -45,6 +48,7 @@ class AGRoL(nn.Module):
 
     def forward(self, x_t: Tensor, t: Tensor, cond: Tensor) -> Tensor:
         emb = self.embed(t).to(x_t.dtype)  # (B, D); the sinusoid is fp32: follow the data (bf16 inference)
+        cond = network_input(cond, self.config.input_frame)
         f = torch.cat([self.sparse_in(cond), self.motion_in(x_t)], dim=-1)  # (B, N, 2D)
         for block in self.blocks:
             f = block(f, emb)  # (B, N, D)
@@ -63,7 +67,7 @@ class AGRoLMLP(nn.Module):
         self.out = nn.Linear(d, cfg.motion_dim)
 
     def forward(self, cond: Tensor) -> Tensor:
-        f = self.sparse_in(cond)  # (B, N, D)
+        f = self.sparse_in(network_input(cond, self.config.input_frame))  # (B, N, D)
         for block in self.blocks:
             f = block(f)  # (B, N, D)
         return self.out(f)  # (B, N, 132)

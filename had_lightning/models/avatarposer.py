@@ -14,6 +14,7 @@ import torch
 from torch import Tensor, nn
 
 from ..geometry.skeleton import MOTION_DIM, ROT6D_DIM, SPARSE_DIM
+from .input_frame import InputFrame, network_input
 
 
 @dataclass
@@ -33,6 +34,8 @@ class AvatarPoserConfig:
     # the main job's batch. All N frames at once is B*N windows: 64 x 196 took > 24 GB, and
     # 64 x 16 took ~6 min an epoch on 2 cores.
     train_frames: int = 4
+    # Where the trackers' positions are seen from (input_frame.py); AvatarPoser's own: the room.
+    input_frame: InputFrame = InputFrame.world
 
 
 class AvatarPoser(nn.Module):
@@ -67,6 +70,6 @@ class AvatarPoser(nn.Module):
     def newest_pose(self, windows: Tensor) -> Tensor:
         """windows (B, w, C), oldest frame first -> (B, 132): the pose of each window's newest
         frame, root first as in joint order. Online use calls this with the last w frames."""
-        tokens = self.encoder(self.embed(windows))  # (B, w, D)
+        tokens = self.encoder(self.embed(network_input(windows, self.config.input_frame)))  # (B, w, D)
         last = tokens[:, -1]  # (B, D): the window's own (newest) frame
         return torch.cat([self.global_head(last), self.local_head(last)], dim=-1)  # (B, 132)

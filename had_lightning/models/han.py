@@ -30,6 +30,7 @@ from ..geometry.skeleton import (
     joint_feature_index,
 )
 from .blocks import BasicBlock, TimestepEmbedder, time_matmul
+from .input_frame import InputFrame, network_input
 
 
 class HeadKind(str, Enum):
@@ -138,6 +139,9 @@ class HANConfig:
     # Eqs. (6)-(11) as written; measured within a seed of the residual (15.13 against 15.25
     # val MPJPE at 512 steps, RESULTS.md), so the default stays.
     hmr_residual: bool = True
+    # Where c's positions are seen from (input_frame.py): the room (the protocol's row) or
+    # the floor around the head. Not in the paper.
+    input_frame: InputFrame = InputFrame.world
     # The parts HMR refines apart: the paper's torso/arms/legs, or the whole body as one
     # part (to measure what the hierarchy itself buys).
     hmr_partition: HMRPartition = HMRPartition.torso_arms_legs
@@ -184,11 +188,13 @@ class LatentSpaceMapping(nn.Module):
     def __init__(self, cfg: HANConfig):
         super().__init__()
         d = cfg.latent_dim
+        self.input_frame = InputFrame(cfg.input_frame)
         self.motion_in = nn.Linear(cfg.motion_dim, d)
         self.sparse_in = nn.Linear(cfg.sparse_dim, d)
         self.block = BasicBlock(d, cfg.frames, in_dim=2 * d, emb_dim=d)
 
     def forward(self, x_t: Tensor, cond: Tensor, emb: Tensor) -> Tensor:
+        cond = network_input(cond, self.input_frame)  # input_frame.py: c as this network sees it
         f = torch.cat([self.motion_in(x_t), self.sparse_in(cond)], dim=-1)  # (B, N, 2D)
         return self.block(f, emb)  # (B, N, D)
 
