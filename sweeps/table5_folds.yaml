@@ -1,6 +1,7 @@
 # Table 5 on this data as one sweep (issue 22): every method, 2 seeds, the same budget, on
 # three folds, plain, with the training-crop augmentation (configs/augment/full.yaml), with
-# the wrists' FK loss term (configs/remedy/hands.yaml) and as each method ships:
+# the wrists' FK loss term (configs/remedy/hands.yaml), as each method ships, and as it ships
+# seeing the trackers on the floor (configs/remedy/floor.yaml):
 #   bandai2_to_cmu  train on bandai2 (3.5 h; walks, runs, turns, waves, raised hands), test on
 #                   the 8 CMU test takes (another studio, other motion)
 #   cmu_to_bandai2  train on CMU (24 min), test on bandai2's 286 test clips
@@ -9,9 +10,10 @@
 # 1024 steps a trial (16 epochs of 64 crops of 196 frames), seeds 0 and 1. CPU sizes: HAD as
 # `make fit`, AGRoL 6 x 256 at batch 64 (as results/cross), AGRoL-MLP and AvatarPoser as
 # their experiments. Each fold has its own cache (prepared on first use).
-# Cost here (2 cores): ~20-30 min a HAD trial, ~10 min an AGRoL one: the 72 trials are ~15 h,
-# so run it in parts (--only recipe=plain --only fold=bandai2_to_cmu,cmu_subjects), resuming
-# across sessions (a killed trial resumes from its last.ckpt). The HAD and AGRoL cells of the
+# Cost here (2 cores, one trial at a time): a HAD trial ~15-25 min, AGRoL ~11, AvatarPoser
+# ~30-45 (its 256 steps of 256 windows): the 24 trials of one recipe are ~8-10 h, so run it in
+# parts (Table 5's headline: --only recipe=shipped --only fold=bandai2_to_cmu, then the other
+# folds), resuming across sessions (a killed trial resumes from its last.ckpt). The HAD and AGRoL cells of the
 # cmu_to_bandai2 fold were also trained by hand with the same overrides (runs/remedies,
 # RESULTS.md "Remedies for new motion"), in fit's two processes. A trial trains as the fit
 # command does (fit_in: command: two DDP processes here, 1.2x one process's samples/s); the
@@ -46,3 +48,6 @@ space:
     # AGRoL-MLP without it (experiment=agrol_mlp), AvatarPoser with its own FK loss. Table 5's
     # headline: --only recipe=shipped
     shipped: []
+    # as shipped, each network seeing the trackers on the floor around the head
+    # (configs/remedy/floor.yaml: a take moved along the floor is the same input)
+    floor: [han.input_frame=floor, agrol.input_frame=floor, avatarposer.input_frame=floor]
