@@ -158,11 +158,15 @@ def test_table5_rows_by_fold_and_recipe_with_paired_claims_against_every_baselin
                 records.append({"sweep": "table5_folds", "table": "table5", "row": f"{method}-cmu_subjects-{recipe}",
                                 "seed": seed, "params": {"method": method, "fold": "cmu_subjects", "recipe": recipe},
                                 "folder": str(folder), "method": method, "metrics": {"test": {method: means}}})
+    # the fold's mean pose, as test wrote it beside the method's row (here in one trial's folder)
+    (tmp_path / "agrol-plain-1" / "test" / "metrics.json").write_text(json.dumps({"mean pose": {"mpjpe": 16.5}}))
     table = tables.table5(records)
     assert table.mark_columns == ("test on", "recipe")
     keys = [r.key for r in table.rows if r.n]
     assert keys == ["had/cmu_subjects/plain", "had/cmu_subjects/augmented", "agrol/cmu_subjects/plain",
-                    "agrol_mlp/cmu_subjects/plain", "avatarposer/cmu_subjects/plain"]
+                    "agrol_mlp/cmu_subjects/plain", "avatarposer/cmu_subjects/plain", "mean_pose/cmu_subjects"]
+    floor = table.row("mean_pose/cmu_subjects")
+    assert floor.label == "mean pose" and floor.ours["mpjpe"].mean == 16.5 and floor.ours["jitter"] is None
     assert table.row("agrol/cmu_subjects/augmented") is None  # not trained: no empty row
     assert table.row("had/CMU").paper["mpjpe"] == 3.65  # the paper's AMASS rows stay beside ours
     found = {(c.lower, c.higher, c.metric): c for c in claims.table5_claims(table)}

@@ -177,6 +177,15 @@ def _per_take(records: list[dict], split: str) -> list[dict[str, dict[str, float
     return found if found and all(f is not None for f in found) else []
 
 
+def _mean_pose(record: dict, split: str) -> dict[str, float] | None:
+    """The "mean pose" row of a trial's ``<split>/metrics.json`` (the training data's mean
+    pose through the same protocol), or None where the trial folder lacks it."""
+    path = Path(record.get("folder", "")) / split / "metrics.json"
+    if not path.is_file():
+        return None
+    return json.loads(path.read_text()).get("mean pose")
+
+
 def _stats(records: list[dict], split: str, metrics: Iterable[str]) -> dict[str, Stat | None]:
     values = [r["metrics"][split][r["method"]] for r in records if split in r["metrics"]]
     return {m: Stat.of(v[m] for v in values) for m in metrics}
@@ -341,6 +350,13 @@ def table5(records: list[dict], split: str = "test") -> PaperTable:
             if m == method and dataset not in {paper.AMASS_FOLDS.get(f) for f in folds}:
                 rows.append(Row(f"{method}/{dataset}", paper.DISPLAY[method], {"test on": dataset + " (AMASS)"},
                                 {k: None for k in paper.TABLE5_COLUMNS}, dict(theirs)))
+    for fold in folds or []:  # what the fold's training data's mean pose scores: the floor to beat
+        reference = next((m for (_, f, _), rs in groups.items() if f == fold for r in rs
+                          if (m := _mean_pose(r, split)) is not None), None)
+        if reference is not None:
+            rows.append(Row(f"mean_pose/{fold}", "mean pose", {"test on": paper.AMASS_FOLDS.get(fold, fold),
+                                                                 **({"recipe": ""} if any(recipes) else {})},
+                            {m: Stat.of([reference.get(m)]) for m in paper.TABLE5_COLUMNS}))
     return PaperTable("table5", "Table 5: cross-dataset evaluation", paper.TABLE5_COLUMNS, marks, rows,
                       ["each fold trains on the other motion (another dataset, other performers) and tests on the "
                        "held-out one; every method of a fold has the same training samples",
