@@ -51,3 +51,6 @@ space:
     # as shipped, each network seeing the trackers on the floor around the head
     # (configs/remedy/floor.yaml: a take moved along the floor is the same input)
     floor: [han.input_frame=floor, agrol.input_frame=floor, avatarposer.input_frame=floor]
+    # HAD as the paper's words say it (configs/experiment/paper_literal.yaml; HAD only: run
+    # --only method=had --only recipe=paper_literal): beside plain, the fidelity switches on the folds
+    paper_literal: [experiment=paper_literal]
