@@ -153,20 +153,22 @@ def test_table5_rows_by_fold_and_recipe_with_paired_claims_against_every_baselin
             for seed in (0, 1):
                 values = level + offset[method] + shift + rng.normal(0, 0.3, 30)
                 folder = tmp_path / f"{method}-{recipe}-{seed}"
-                _run(folder / "test", {method: {"mpjpe": list(values), "jitter": list(values / 2)}})
+                rows = {method: {"mpjpe": list(values), "jitter": list(values / 2)}}
+                if (method, recipe, seed) == ("agrol", "plain", 1):  # test's mean-pose row, in one trial
+                    rows["mean pose"] = {"mpjpe": list(level - 1.0)}
+                _run(folder / "test", rows)
                 means = {m: float(values.mean()) for m in paper.TABLE5_COLUMNS} | {"jitter": float(values.mean() / 2)}
                 records.append({"sweep": "table5_folds", "table": "table5", "row": f"{method}-cmu_subjects-{recipe}",
                                 "seed": seed, "params": {"method": method, "fold": "cmu_subjects", "recipe": recipe},
                                 "folder": str(folder), "method": method, "metrics": {"test": {method: means}}})
-    # the fold's mean pose, as test wrote it beside the method's row (here in one trial's folder)
-    (tmp_path / "agrol-plain-1" / "test" / "metrics.json").write_text(json.dumps({"mean pose": {"mpjpe": 16.5}}))
     table = tables.table5(records)
     assert table.mark_columns == ("test on", "recipe")
     keys = [r.key for r in table.rows if r.n]
     assert keys == ["had/cmu_subjects/plain", "had/cmu_subjects/augmented", "agrol/cmu_subjects/plain",
                     "agrol_mlp/cmu_subjects/plain", "avatarposer/cmu_subjects/plain", "mean_pose/cmu_subjects"]
     floor = table.row("mean_pose/cmu_subjects")
-    assert floor.label == "mean pose" and floor.ours["mpjpe"].mean == 16.5 and floor.ours["jitter"] is None
+    assert floor.label == "mean pose" and floor.ours["jitter"] is None
+    assert floor.ours["mpjpe"].mean == pytest.approx(level.mean() - 1.0)
     assert table.row("agrol/cmu_subjects/augmented") is None  # not trained: no empty row
     assert table.row("had/CMU").paper["mpjpe"] == 3.65  # the paper's AMASS rows stay beside ours
     found = {(c.lower, c.higher, c.metric): c for c in claims.table5_claims(table)}
@@ -175,6 +177,9 @@ def test_table5_rows_by_fold_and_recipe_with_paired_claims_against_every_baselin
     assert found[(f"had/{plain}", f"agrol_mlp/{plain}", "mpjpe")].outcome() is Verdict.holds
     assert found[(f"had/{plain}", f"avatarposer/{plain}", "mpjpe")].outcome() is Verdict.unresolved
     assert found[(f"had/{plain}", f"agrol/{plain}", "mpjpe")].paired.seeds == (2, 2)
+    floor = found[(f"had/{plain}", "mean_pose/cmu_subjects", "mpjpe")]  # HAD, level - 1, ties the mean pose
+    assert floor.text == "HAD beats the mean pose on cmu_subjects/plain" and floor.paired.seeds == (2, 1)
+    assert floor.outcome() is Verdict.unresolved
     aug = found[("had/cmu_subjects/augmented", f"had/{plain}", "mpjpe")]
     assert aug.outcome() is Verdict.reversed and aug.text == "augmented beats plain (HAD, cmu_subjects)"
     assert ("had/cmu_subjects/augmented", "agrol/cmu_subjects/augmented", "mpjpe") not in found

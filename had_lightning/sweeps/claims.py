@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 from ..evaluation.paired import PairedResult, Verdict, common_takes, compare
 from . import paper
-from .tables import PaperTable
+from .tables import MEAN_POSE_ROW, PaperTable
 
 #: Fewest shared takes for a paired interval (fewer: the means-and-stds rule).
 MIN_PAIRED_TAKES = 2
@@ -187,10 +187,14 @@ def table5_claims(table: PaperTable) -> list[Claim]:
     for method, fold, *recipe in keys:
         if method == "had":
             for other, f, *r in keys:
-                if other != "had" and (f, r) == (fold, recipe):
+                if other not in ("had", MEAN_POSE_ROW) and (f, r) == (fold, recipe):
                     where = "/".join([fold, *recipe])
                     claims += [Claim(f"HAD beats {paper.DISPLAY[other]} on {where}", f"had/{where}",
                                      f"{other}/{where}", m) for m in ("mpjpe", "mpjve", "hand_pe", "jitter")]
+            if table.row(f"{MEAN_POSE_ROW}/{fold}") is not None:  # the floor: the training data's mean pose
+                where = "/".join([fold, *recipe])
+                claims.append(Claim(f"HAD beats the mean pose on {where}", f"had/{where}", f"{MEAN_POSE_ROW}/{fold}",
+                                    "mpjpe"))
         if recipe and recipe != ["plain"] and table.row(f"{method}/{fold}/plain") is not None:
             claims += [Claim(f"{recipe[0]} beats plain ({paper.DISPLAY[method]}, {fold})", f"{method}/{fold}/{recipe[0]}",
                              f"{method}/{fold}/plain", m) for m in ("mpjpe", "jitter")]

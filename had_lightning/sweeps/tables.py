@@ -177,13 +177,17 @@ def _per_take(records: list[dict], split: str) -> list[dict[str, dict[str, float
     return found if found and all(f is not None for f in found) else []
 
 
+MEAN_POSE = "mean pose"  # test's row of the training data's mean pose
+MEAN_POSE_ROW = "mean_pose"  # its Table 5 row key: mean_pose/<fold>
+
+
 def _mean_pose(record: dict, split: str) -> dict[str, float] | None:
     """The "mean pose" row of a trial's ``<split>/metrics.json`` (the training data's mean
     pose through the same protocol), or None where the trial folder lacks it."""
     path = Path(record.get("folder", "")) / split / "metrics.json"
     if not path.is_file():
         return None
-    return json.loads(path.read_text()).get("mean pose")
+    return json.loads(path.read_text()).get(MEAN_POSE)
 
 
 def _stats(records: list[dict], split: str, metrics: Iterable[str]) -> dict[str, Stat | None]:
@@ -351,12 +355,15 @@ def table5(records: list[dict], split: str = "test") -> PaperTable:
                 rows.append(Row(f"{method}/{dataset}", paper.DISPLAY[method], {"test on": dataset + " (AMASS)"},
                                 {k: None for k in paper.TABLE5_COLUMNS}, dict(theirs)))
     for fold in folds or []:  # what the fold's training data's mean pose scores: the floor to beat
-        reference = next((m for (_, f, _), rs in groups.items() if f == fold for r in rs
-                          if (m := _mean_pose(r, split)) is not None), None)
-        if reference is not None:
-            rows.append(Row(f"mean_pose/{fold}", "mean pose", {"test on": paper.AMASS_FOLDS.get(fold, fold),
-                                                                 **({"recipe": ""} if any(recipes) else {})},
-                            {m: Stat.of([reference.get(m)]) for m in paper.TABLE5_COLUMNS}))
+        record = next((r for (_, f, _), rs in groups.items() if f == fold for r in rs
+                       if _mean_pose(r, split) is not None), None)
+        if record is not None:
+            reference = _mean_pose(record, split)
+            per_take = load_per_take(Path(record["folder"]) / split, MEAN_POSE)
+            rows.append(Row(f"{MEAN_POSE_ROW}/{fold}", MEAN_POSE, {"test on": paper.AMASS_FOLDS.get(fold, fold),
+                                                                    **({"recipe": ""} if any(recipes) else {})},
+                            {m: Stat.of([reference.get(m)]) for m in paper.TABLE5_COLUMNS}, {},
+                            [per_take] if per_take else []))
     return PaperTable("table5", "Table 5: cross-dataset evaluation", paper.TABLE5_COLUMNS, marks, rows,
                       ["each fold trains on the other motion (another dataset, other performers) and tests on the "
                        "held-out one; every method of a fold has the same training samples",
