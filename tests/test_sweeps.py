@@ -208,6 +208,8 @@ def test_table2_from_study_and_from_folders(table2_study, tmp_path):
     from_study = tables.build("table2", url)
     from_folder = tables.build("table2", root / "runs")
     assert from_study.to_csv() == from_folder.to_csv()
+    # the same trials given twice (a glob of runs/sweeps/NAME* is the folder and NAME.db): counted once
+    assert tables.build("table2", [root / "runs", url]).to_csv() == from_folder.to_csv()
     lsm = from_study.row("lsm")
     assert lsm.n == 1 and lsm.paper == {"mpjpe": 3.75, "jitter": 8.62} and lsm.marks["IFE"] == ""
     assert from_study.row("han_ap_w_is").n == 0  # not run: shown as "–"

@@ -39,6 +39,11 @@ def sweep_folders(name: str) -> list[Path]:
 
 
 # ---- records ---------------------------------------------------------------------------
+def _record_key(r: dict) -> tuple:
+    """What makes a run record one run: its sweep, row, seed, method and take subset."""
+    return r["sweep"], r["row"], r["seed"], r["method"], tuple(r.get("takes") or ())
+
+
 def load_records(source: str | Path, study_name: str | None = None) -> list[dict]:
     """Every finished run record of a study (storage URL) or under a folder (``trial.json`` files)."""
     text = str(source)
@@ -52,7 +57,7 @@ def load_records(source: str | Path, study_name: str | None = None) -> list[dict
     latest: dict[tuple, tuple[float, dict]] = {}
     for path in folder.rglob("trial.json"):
         r = json.loads(path.read_text())
-        key = (r["sweep"], r["row"], r["seed"], r["method"], tuple(r.get("takes") or ()))
+        key = _record_key(r)
         if key not in latest or path.stat().st_mtime > latest[key][0]:
             latest[key] = (path.stat().st_mtime, r)
     return [r for _, r in sorted(latest.values(), key=lambda v: (v[1]["row"], v[1]["seed"]))]
@@ -455,7 +460,10 @@ def build(name: str, source: str | Path | Iterable[str | Path] | None = None, sp
     if source is None:
         source = sweep_folders(name) or [REPO_ROOT / "runs" / "sweeps" / TABLE_SWEEPS[name][0]]
     if not isinstance(source, (str, Path)):
-        records = [r for s in source for r in load_records(s, study_name)]
+        # A trial is in its study and in its folder: given both (a glob of runs/sweeps/NAME*
+        # catches NAME.db too), each (row, seed) counts once.
+        unique = {_record_key(r): r for s in reversed(list(source)) for r in load_records(s, study_name)}
+        records = sorted(unique.values(), key=lambda r: (r["row"], r["seed"]))
     else:
         records = load_records(source, study_name)
     return BUILDERS[name](records, split)
