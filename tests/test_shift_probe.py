@@ -14,6 +14,7 @@ import pytest
 import torch
 
 from had_lightning.cli import main as cli_main
+from had_lightning.data.augment import UP_AXIS as UP
 from had_lightning.data.dataset import MotionCache
 from had_lightning.data.features import HORIZONTAL_AXES, SPARSE_POSITION, shifted
 from had_lightning.evaluation.loop import score
@@ -22,7 +23,6 @@ from had_lightning.geometry import TRACKERS
 pytestmark = pytest.mark.usefixtures("one_thread")  # conftest.py
 
 SHIPPED = Path(__file__).resolve().parents[1] / "pretrained" / "had_cmu"
-UP = 2
 
 
 def test_a_shifted_take_moves_along_the_floor_only(prepared_cache):

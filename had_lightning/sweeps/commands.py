@@ -90,8 +90,9 @@ def _budget(args: argparse.Namespace) -> int:
         print(f"error: no scored step in {len(args.runs)} run folder(s): each needs budgets.jsonl and "
               "step_NNNNNN/metrics.json (test --ckpt .../step_NNNNNN.ckpt --out RUN/step_NNNNNN)", file=sys.stderr)
         return 2
-    print(budget.markdown(records))
-    print("-> " + ", ".join(str(p) for p in budget.write(records, args.out, args.figure)))
+    written = budget.write(records, args.out, args.figure)  # [csv, md, figure]
+    print(written[1].read_text(), end="")
+    print("-> " + ", ".join(str(p) for p in written))
     return 0
 
 

@@ -360,10 +360,9 @@ def table5(records: list[dict], split: str = "test") -> PaperTable:
                 rows.append(Row(f"{method}/{dataset}", paper.DISPLAY[method], {"test on": dataset + " (AMASS)"},
                                 {k: None for k in paper.TABLE5_COLUMNS}, dict(theirs)))
     for fold in folds or []:  # what the fold's training data's mean pose scores: the floor to beat
-        record = next((r for (_, f, _), rs in groups.items() if f == fold for r in rs
-                       if _mean_pose(r, split) is not None), None)
+        record, reference = next(((r, m) for (_, f, _), rs in groups.items() if f == fold for r in rs
+                                  if (m := _mean_pose(r, split)) is not None), (None, None))
         if record is not None:
-            reference = _mean_pose(record, split)
             per_take = load_per_take(Path(record["folder"]) / split, MEAN_POSE)
             rows.append(Row(f"{MEAN_POSE_ROW}/{fold}", MEAN_POSE, {"test on": paper.AMASS_FOLDS.get(fold, fold),
                                                                     **({"recipe": ""} if any(recipes) else {})},
