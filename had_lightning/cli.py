@@ -19,6 +19,7 @@ from .version import __version__
 COMMAND_MODULES = (
     "had_lightning.sweeps.commands",  # sweep, table, budget
     "had_lightning.sweeps.compare",  # compare (paired intervals from test folders)
+    "had_lightning.evaluation.commands",  # drift (the inputs' z-scores against the training takes')
     "had_lightning.apps.blender",  # blender (open or save a BVH in Blender)
     "had_lightning.apps.commands",  # reconstruct, render, export
     "had_lightning.bench.commands",  # bench

@@ -15,6 +15,7 @@ in this checkout: the rules are in ``paths.py``.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -147,6 +148,10 @@ class EvalConfig:
     # so what moves is the model's response to where in the room the trackers are (issue 22
     # §2's input drift). 0: the protocol.
     shift_m: float = 0.0
+    # `test` scores only the takes whose id this regular expression finds (re.search), e.g.
+    # "_run_" for bandai2's running clips; scored_on.json lists the takes, so a part never
+    # passes for the whole split. "": every take (the protocol).
+    takes: str = ""
 
 
 @dataclass
@@ -245,6 +250,14 @@ def _logger_installed(kind: LoggerKind | str) -> bool:
     return package is None or importlib.util.find_spec(package) is not None
 
 
+def _is_regex(pattern: str) -> bool:
+    try:
+        re.compile(pattern)
+    except re.error:
+        return False
+    return True
+
+
 def _devices_ok(devices: Any) -> bool:
     """Lightning's ``devices``: "auto", a count >= 1 (or -1: all), or a non-empty list of ids."""
     if isinstance(devices, str):
@@ -293,6 +306,7 @@ def validate(cfg: ExperimentConfig) -> ExperimentConfig:
         ("eval.every_n_epochs", e.every_n_epochs >= 1, f"{e.every_n_epochs} (need >= 1)"),
         ("eval.batch_windows", e.batch_windows >= 1, f"{e.batch_windows} (need >= 1)"),
         ("eval.max_sequences", e.max_sequences >= 0, f"{e.max_sequences} (need >= 0; 0: all)"),
+        ("eval.takes", _is_regex(e.takes), f"{e.takes!r} is not a regular expression"),
         ("trainer.accelerator", cfg.trainer.accelerator in ACCELERATORS,
          f"{cfg.trainer.accelerator!r} is not an accelerator (one of {', '.join(ACCELERATORS)})"),
         ("trainer.log_every_n_steps", cfg.trainer.log_every_n_steps >= 1, f"{cfg.trainer.log_every_n_steps} (need >= 1)"),

@@ -125,6 +125,36 @@ def test_tracker_noise_moves_the_trackers_only_and_their_velocities_follow(cache
     assert torch.equal(turned["sparse"][:, SPARSE_POSITION], plain["sparse"][:, SPARSE_POSITION])
 
 
+def test_a_wrist_bend_turns_the_hands_on_the_forearm_and_moves_no_joint(cache, take):
+    """The hand trackers' orientations and the wrists' target rows turn by the drawn angle;
+    the head tracker, every position and every other joint's target stay bit for bit."""
+    from had_lightning.evaluation.drift import wrist_bend
+
+    plain = _plain(cache, take)
+    clip = A.clip_from_features(take, cache.offsets, ROWS)
+    turns = A.random_turns(2, 30.0, np.random.default_rng(4))
+    angles = [math.degrees(math.acos((float(torch.trace(t)) - 1) / 2)) for t in turns]
+    assert all(0.0 < a <= 30.0 for a in angles)
+    bent = A.clip_features(A.bend_wrists(clip, turns))
+    assert torch.allclose(bent["positions"], plain["positions"], atol=1e-6)
+    assert torch.allclose(bent["sparse"][:, SPARSE_POSITION], plain["sparse"][:, SPARSE_POSITION], atol=1e-6)
+    motion, bent_motion = (m.unflatten(-1, (22, 6)) for m in (plain["motion"], bent["motion"]))
+    hands = [int(Joint.l_wrist), int(Joint.r_wrist)]
+    others = [j for j in range(22) if j not in hands]
+    assert torch.equal(bent_motion[:, others], motion[:, others])
+    assert torch.allclose(bent["sparse"][:, :6], plain["sparse"][:, :6], atol=1e-6)  # the head tracker
+    for i, (joint, angle) in enumerate(zip(hands, angles)):
+        before = A.rot6d_to_matrix(plain["sparse"][:, 6 + 6 * i:12 + 6 * i].double())  # the hand tracker
+        after = A.rot6d_to_matrix(bent["sparse"][:, 6 + 6 * i:12 + 6 * i].double())
+        relative = before.transpose(-1, -2) @ after  # the turn, in the hand's own frame: the same every frame
+        assert torch.allclose(relative, turns[i].expand_as(relative), atol=1e-5), joint
+        assert not torch.allclose(bent_motion[:, joint], motion[:, joint], atol=1e-3)
+    # what `drift` measures of the bend moves with it (a take of 196 frames, left hand)
+    seq = type(take)(take.name, bent["sparse"], bent["motion"], bent["positions"])
+    before = wrist_bend(type(take)(take.name, plain["sparse"], plain["motion"], plain["positions"]), cache.offsets)[0]
+    assert not torch.allclose(wrist_bend(seq, cache.offsets)[0], before, atol=1.0)
+
+
 def test_every_switch_reaches_the_batch_through_the_config(prepared_cache):
     from had_lightning.training.datamodule import MotionDataModule
 
@@ -138,7 +168,7 @@ def test_every_switch_reaches_the_batch_through_the_config(prepared_cache):
     assert "offsets" not in plain  # off: the cached rows as they are
     for switch in ("data.augment.mirror=1.0", "data.augment.yaw=true", "data.augment.scale=0.2",
                    "data.augment.time_warp=0.2", "data.augment.tracker_noise_m=0.01",
-                   "data.augment.tracker_noise_deg=2"):
+                   "data.augment.tracker_noise_deg=2", "data.augment.wrist_bend_deg=25"):
         out = item(switch)
         assert not torch.allclose(out["sparse"], plain["sparse"], atol=1e-4), switch
         assert torch.equal(out["noise_seed"], plain["noise_seed"])  # the same diffusion draw

@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from had_lightning.cli import main as cli_main
 from had_lightning.evaluation.paired import Verdict, by_source, compare, paired_bootstrap, source_of
 
 
@@ -85,6 +86,35 @@ def test_sources_from_the_manifest_or_the_take_name():
     assert source_of("mine/take", {"mine/take": "studio_b"}) == "studio_b"
     assert by_source(takes) == {"cmu": ["cmu/bvh/mb/02_01", "cmu/asfamc/86_01"],
                                 "bandai2": ["bandai2/data/dataset-2_walk_001"], "mine": ["mine/take"]}
+
+
+def test_motion_types_from_a_bandai_clips_content_or_a_takes_folder(tmp_path, capsys):
+    from had_lightning.evaluation.motion_type import by_motion, motion_type
+    from had_lightning.sweeps.compare import comparisons, read_side
+
+    assert motion_type("bandai2/data/dataset-2_raise-up-both-hands_active_093") == "bandai2: raise-up-both-hands"
+    assert motion_type("bandai2/data/dataset-2_walk-turn-left_normal_001") == "bandai2: walk-turn-left"
+    assert motion_type("cmu/bvh/daz/salsa/05") == "cmu: salsa"
+    assert motion_type("cmu/asfamc/01/01_14") == "cmu: 01"  # a CMU subject's folder
+    assert motion_type("mine/take", {"mine/take": "studio_b"}) == "studio_b"
+    takes = ["cmu/bvh/daz/salsa/05", "cmu/bvh/daz/indian/13", "cmu/bvh/daz/salsa/10"]
+    assert by_motion(takes) == {"cmu: indian": ["cmu/bvh/daz/indian/13"],
+                                "cmu: salsa": ["cmu/bvh/daz/salsa/05", "cmu/bvh/daz/salsa/10"]}
+    # compare --by motion: a row per motion type of 2+ takes (here the t00-t03 / t04-t07 halves) and the pool
+    a = _run(tmp_path / "a", {"had": {"mpjpe": [1.0, 1.1, 1.2, 1.3, 5.0, 5.1, 5.2, 5.3]}})
+    b = _run(tmp_path / "b", {"agrol": {"mpjpe": [2.0, 2.1, 2.2, 2.3, 4.0, 4.1, 4.2, 4.3]}})
+    for side in (a, b):
+        record = json.loads((side / "per_take.json").read_text())
+        for method in record["methods"].values():
+            renamed = {f"cmu/{'walk' if int(t[-2:]) < 4 else 'run'}/{t[-3:]}": v for t, v in method.items()}
+            method.clear()
+            method.update(renamed)
+        (side / "per_take.json").write_text(json.dumps(record))
+    rows = comparisons(read_side([str(a)]), read_side([str(b)]), ("mpjpe",), replicates=500, by="motion")
+    found = {group: (round(diff, 6), r.verdict.value) for _, group, _, _, r in rows for diff in [r.difference]}
+    assert found == {"cmu: run": (1.0, "reversed"), "cmu: walk": (-1.0, "holds"), "all": (0.0, "unresolved")}
+    assert cli_main(["compare", str(a), "--against", str(b), "--metric", "mpjpe", "--by", "motion"]) == 0
+    assert "| MPJPE (cm) | cmu: walk | 4 |" in capsys.readouterr().out
 
 
 def _run(folder, rows: dict[str, dict[str, list[float]]]):

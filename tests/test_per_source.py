@@ -93,7 +93,9 @@ def test_arm_ik_rows_put_the_wrists_on_the_trackers_and_leave_the_rest(scored, t
     plain = json.loads((out / "metrics.json").read_text())
     rows = json.loads((ik_out / "metrics.json").read_text())
     assert list(rows) == ["han_sp", "han_sp+ik", "mean pose", "GT"]
-    assert rows["han_sp"] == plain["han_sp"]  # the network-only row is what it was
+    # the network-only row is what it was (to float32 summation order: MPJRE moved 1.5e-8 relative
+    # on a loaded machine; the IK moves what it touches by centimetres)
+    assert rows["han_sp"] == pytest.approx(plain["han_sp"], rel=1e-6)
     net, ik = rows["han_sp"], rows["han_sp+ik"]
     assert net["hand_pe"] > 3.0 and ik["hand_pe"] < 0.1, (net["hand_pe"], ik["hand_pe"])  # cm
     for key in ("lower_pe", "root_pe", "lower_jitter"):  # legs and root: not the IK's

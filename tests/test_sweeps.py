@@ -486,18 +486,22 @@ def test_a_trial_can_train_as_the_fit_command_in_its_own_processes(small_cache, 
 
 
 def test_table5_folds_hold_out_a_dataset_or_whole_performers():
-    """sweeps/table5_folds.yaml (issue 22 §1): four methods, three folds, six recipes, >= 2
+    """sweeps/table5_folds.yaml (issue 22 §1): four methods, three folds, seven recipes, >= 2
     seeds, the same training samples for every method; and no fold trains on what it tests."""
     spec = load_spec("table5_folds")
     assert set(spec.space["method"]) == set(tables.TABLE5_METHODS) and len(spec.seeds) >= 2
     assert set(spec.space["fold"]) == {"bandai2_to_cmu", "cmu_to_bandai2", "cmu_subjects"}
-    assert set(spec.space["recipe"]) == {"plain", "augmented", "hands", "shipped", "floor", "paper_literal"}
+    assert set(spec.space["recipe"]) == {"plain", "augmented", "hands", "shipped", "floor", "paper_literal",
+                                         "wrist_bend"}
     literal = load_config([], [*spec.overrides, *spec.space["method"]["had"], *spec.space["recipe"]["paper_literal"]])
     assert literal.han == load_config([], ["experiment=paper_literal"]).han and literal.method.value == "had"
     assert literal.train.max_epochs == 16  # the sweep's budget, not the experiment's
     floor = load_config([], [*spec.overrides, *spec.space["recipe"]["floor"]])
     remedy = load_config(["configs/remedy/floor.yaml"], [])
     assert (floor.han, floor.agrol, floor.avatarposer) == (remedy.han, remedy.agrol, remedy.avatarposer)
+    bend = load_config([], [*spec.overrides, *spec.space["recipe"]["wrist_bend"]])
+    assert bend.data.augment == load_config(["configs/remedy/wrist_bend.yaml"], []).data.augment
+    assert bend.data.augment.wrist_bend_deg == 25.0 and bend.data.augment.enabled
     hands = load_config([], [*spec.overrides, *spec.space["recipe"]["hands"]]).train.position_loss
     assert hands == load_config(["configs/remedy/hands.yaml"], []).train.position_loss
     for recipe in ("plain", "augmented"):  # the recipe before the wrists' term was the default

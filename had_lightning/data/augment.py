@@ -23,6 +23,12 @@ nothing); each field switches one transform on:
 - ``tracker_noise_m`` / ``tracker_noise_deg``: per-frame Gaussian noise on the three
   trackers' positions (metres) and orientations (degrees, a random axis), as a real
   tracker jitters; velocities are made from the noisy samples. The target is unchanged.
+- ``wrist_bend_deg``: each hand turned on its forearm for the whole crop, by an angle drawn
+  from [0, wrist_bend_deg] degrees about a random axis (each wrist's local rotation
+  post-multiplied, ``L_w R``): the hand tracker's orientation and the wrist's target row
+  change together, every position stays (the wrists are leaves). bandai2's hands sit ~21 deg
+  bent on the forearm, CMU's ~6 (``drift``): without it a model learns where the elbow is
+  from one studio's hand posture (and a controller's grip is any user's).
 
 ``Augmenter.window`` draws one transform per crop from its ``rng``, so a crop's
 augmentation is, like the crop, a pure function of (seed, epoch, index).
@@ -63,11 +69,12 @@ class AugmentConfig:
     time_warp: float = 0.0  # speed drawn from [1 - time_warp, 1 + time_warp] (0: none)
     tracker_noise_m: float = 0.0  # std of the trackers' position noise, metres
     tracker_noise_deg: float = 0.0  # std of the trackers' orientation noise, degrees
+    wrist_bend_deg: float = 0.0  # each hand turned on its forearm per crop by up to this many degrees
 
     @property
     def enabled(self) -> bool:
         return bool(self.mirror or self.yaw or self.scale or self.time_warp
-                    or self.tracker_noise_m or self.tracker_noise_deg)
+                    or self.tracker_noise_m or self.tracker_noise_deg or self.wrist_bend_deg)
 
     def check(self) -> list[tuple[str, str]]:
         """(field, problem) for each value out of range."""
@@ -81,6 +88,8 @@ class AugmentConfig:
         for name in ("tracker_noise_m", "tracker_noise_deg"):
             if getattr(self, name) < 0:
                 problems.append((name, f"{getattr(self, name)} is a standard deviation: >= 0"))
+        if not 0.0 <= self.wrist_bend_deg <= 180.0:
+            problems.append(("wrist_bend_deg", f"{self.wrist_bend_deg} is an angle: 0..180 degrees"))
         return problems
 
 
@@ -185,6 +194,23 @@ def scale_clip(clip: Clip, factor: float) -> Clip:
     return Clip(clip.rotations, clip.translation * factor, clip.offsets * factor)
 
 
+def bend_wrists(clip: Clip, turns: torch.Tensor) -> Clip:
+    """Each hand turned on its forearm: ``turns`` (2, 3, 3), left then right, post-multiply
+    the wrists' local rotations for every frame."""
+    rotations = clip.rotations.clone()
+    for joint, turn in zip((Joint.l_wrist, Joint.r_wrist), turns):
+        rotations[:, joint] = rotations[:, joint] @ turn
+    return Clip(rotations, clip.translation, clip.offsets)
+
+
+def random_turns(count: int, max_deg: float, rng: np.random.Generator) -> torch.Tensor:
+    """(count, 3, 3): rotations by angles uniform in [0, max_deg] degrees about uniform random axes."""
+    axes = rng.normal(size=(count, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    angles = np.radians(rng.uniform(0.0, max_deg, size=(count, 1)))
+    return axis_angle_to_matrix(torch.from_numpy(axes * angles))
+
+
 def clip_features(clip: Clip, rng: np.random.Generator | None = None, noise_m: float = 0.0,
                   noise_deg: float = 0.0) -> dict[str, torch.Tensor]:
     """A Clip of F frames -> the training sample's sparse (F-1, 54), motion (F-1, 132) and
@@ -230,4 +256,6 @@ class Augmenter:
             crop = turn_clip(crop, rng.uniform(0.0, 2 * math.pi))
         if c.scale:
             crop = scale_clip(crop, rng.uniform(1 - c.scale, 1 + c.scale))
+        if c.wrist_bend_deg:
+            crop = bend_wrists(crop, random_turns(2, c.wrist_bend_deg, rng))
         return clip_features(crop, rng, c.tracker_noise_m, c.tracker_noise_deg)

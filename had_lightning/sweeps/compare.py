@@ -19,6 +19,7 @@ from pathlib import Path
 
 from .. import provenance
 from ..evaluation.paired import DEFAULT_REPLICATES, PairedResult, by_source, common_takes, compare
+from ..evaluation.motion_type import by_motion
 from ..evaluation.per_source import read_per_take
 from ..metrics.arm_chain import ARM_CHAIN_INFO
 from ..metrics.functional import METRIC_INFO
@@ -58,12 +59,14 @@ def read_side(specs: list[str]) -> Side:
 
 
 def comparisons(a: Side, b: Side, metrics: tuple[str, ...] = DEFAULT_METRICS,
-                replicates: int = DEFAULT_REPLICATES) -> list[tuple[str, str, float, float, PairedResult]]:
-    """(metric, source, A mean, B mean, paired result) for each source alone and pooled."""
+                replicates: int = DEFAULT_REPLICATES, by: str = "source"
+                ) -> list[tuple[str, str, float, float, PairedResult]]:
+    """(metric, group, A mean, B mean, paired result) for each group alone and pooled; a group
+    is a source (``by="source"``) or a motion type (``"motion"``, ``evaluation.motion_type``)."""
     takes = common_takes([*a.seeds, *b.seeds])
     if not takes:
         raise ValueError("the two sides share no scored take")
-    groups = by_source(takes, a.sources | b.sources)
+    groups = (by_motion if by == "motion" else by_source)(takes, a.sources | b.sources)
     groups = {**groups, POOLED: takes} if len(groups) > 1 else groups
     rows = []
     for metric in metrics:
@@ -77,9 +80,9 @@ def comparisons(a: Side, b: Side, metrics: tuple[str, ...] = DEFAULT_METRICS,
     return rows
 
 
-def render(a: Side, b: Side, rows) -> str:
+def render(a: Side, b: Side, rows, by: str = "source") -> str:
     lines = [f"A = {a.label}\nB = {b.label}\n",
-             "| metric | source | takes | A | B | A - B [95 % CI] | A lower? |",
+             f"| metric | {by} | takes | A | B | A - B [95 % CI] | A lower? |",
              "|---|---|---:|---:|---:|---|---|"]
     for metric, source, ma, mb, r in rows:
         info = KNOWN[metric]
@@ -94,14 +97,15 @@ def _compare(args: argparse.Namespace) -> int:
         unknown = [m for m in args.metric if m not in KNOWN]
         if unknown:
             raise ValueError(f"--metric: no metric {unknown[0]!r} (known: {', '.join(KNOWN)})")
-        rows = comparisons(a, b, tuple(args.metric), args.replicates)
+        rows = comparisons(a, b, tuple(args.metric), args.replicates, args.by)
     except (OSError, ValueError, KeyError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    print(render(a, b, rows))
+    print(render(a, b, rows, args.by))
     if args.out:
         record = [{"metric": m, "source": s, "a": ma, "b": mb, **r.as_dict()} for m, s, ma, mb, r in rows]
-        made = provenance.record(a_folders=list(args.a), b_folders=list(args.against), replicates=args.replicates)
+        made = provenance.record(a_folders=list(args.a), b_folders=list(args.against), replicates=args.replicates,
+                                 by=args.by)
         Path(args.out).write_text(json.dumps({"a": a.label, "b": b.label, "rows": record, "record": made}, indent=1))
     return 0
 
@@ -113,5 +117,8 @@ def register(commands: argparse._SubParsersAction) -> None:
     cmp.add_argument("--against", nargs="+", required=True, help="B's test folders (FOLDER[:METHOD])")
     cmp.add_argument("--metric", nargs="+", default=list(DEFAULT_METRICS), help="metric keys (default: %(default)s)")
     cmp.add_argument("--replicates", type=int, default=DEFAULT_REPLICATES, help="bootstrap replicates")
+    cmp.add_argument("--by", choices=("source", "motion"), default="source",
+                     help="a row per source (default) or per motion type (a bandai2 clip's content, "
+                          "another take's folder)")
     cmp.add_argument("--out", help="also write the rows as JSON here")
     cmp.set_defaults(func=_compare)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -367,6 +368,10 @@ def test(checkpoint: str | Path, cache_dir: str | None = None, split: str = "tes
     sequences = cache.split_features(split)
     if not sequences:
         raise ValueError(f"{cache.root} has no {split!r} takes")
+    if cfg.eval.takes:  # a part of the split, e.g. one motion type
+        sequences = [s for s in sequences if re.search(cfg.eval.takes, s.name)]
+        if not sequences:
+            raise ValueError(f"eval.takes={cfg.eval.takes!r} finds none of {cache.root}'s {split!r} takes")
     if cfg.eval.shift_m:  # a probe, not the protocol: each take moved across the room
         sequences = [shifted(s, cfg.eval.shift_m) for s in sequences]
     if out is not None:  # what the table will be of, checked against what the folder holds
