@@ -18,8 +18,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .. import provenance
-from ..evaluation.paired import DEFAULT_REPLICATES, PairedResult, by_source, common_takes, compare
 from ..evaluation.motion_type import by_motion
+from ..evaluation.paired import DEFAULT_REPLICATES, PairedResult, by_source, common_takes, compare
 from ..evaluation.per_source import read_per_take
 from ..metrics.arm_chain import ARM_CHAIN_INFO
 from ..metrics.functional import METRIC_INFO
