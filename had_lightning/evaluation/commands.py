@@ -65,7 +65,7 @@ def _markdown(result, header: str, correlations: dict) -> str:
 
 def _mean_per_take(specs: list[str], metric: str) -> tuple[str, dict[str, float]]:
     """``FOLDER[:METHOD]`` folders (seeds) -> (label, {take: the metric's mean over them})."""
-    from ..sweeps.compare import read_side
+    from .per_source import read_side
 
     side = read_side(specs)
     takes = set.intersection(*(set(seed) for seed in side.seeds))

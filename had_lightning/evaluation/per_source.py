@@ -5,14 +5,15 @@ takes come from several sources (CMU, bandai2, your studio) that pooled mean is 
 by how many takes each source has, so one source can carry a claim unseen: ``test`` and
 ``ship --test`` print the same table per source under the pooled one
 (:func:`source_tables`), write ``metrics_by_source.json`` ({source: {method: {metric}}})
-and ``per_take.json`` (:func:`per_take_record`), which ``compare`` reads to give a paired
-interval for "A beats B" (``paired``).
+and ``per_take.json`` (:func:`per_take_record`), which ``compare`` reads (:func:`read_side`) to
+give a paired interval for "A beats B" (``paired``).
 """
 
 from __future__ import annotations
 
 import json
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 from .loop import EvalResult, render_table
@@ -78,6 +79,33 @@ def load_per_take(folder: str | Path, method: str) -> dict[str, dict[str, float]
     if not path.is_file():
         return None
     return read_per_take(json.loads(path.read_text()))[0].get(method)
+
+
+@dataclass
+class Side:
+    """One method's seeds: each a {take: {metric: value}}, and the takes' sources."""
+
+    label: str
+    seeds: list[dict[str, dict[str, float]]]
+    sources: dict[str, str]
+
+
+def read_side(specs: list[str]) -> Side:
+    """``FOLDER[:METHOD]`` items (a method's seeds) -> their per-take values."""
+    seeds, sources, labels = [], {}, []
+    for spec in specs:
+        folder, _, method = spec.partition(":") if not Path(spec).exists() else (spec, "", "")
+        path = Path(folder) / "per_take.json"
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: no per_take.json (make one with `test --run RUN --out {folder}`)")
+        methods, take_sources = read_per_take(json.loads(path.read_text()))
+        method = method or next(iter(methods))
+        if method not in methods:
+            raise ValueError(f"{path} has no method {method!r} (it has: {', '.join(methods)})")
+        seeds.append(methods[method])
+        sources |= take_sources
+        labels.append(f"{folder}:{method}")
+    return Side(labels[0] if len(labels) == 1 else f"{labels[0]} (+{len(labels) - 1} seeds)", seeds, sources)
 
 
 def write_source_records(out: Path, results: Sequence[EvalResult], sources: Mapping[str, str] | None = None) -> None:

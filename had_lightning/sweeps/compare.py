@@ -14,13 +14,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 
 from .. import provenance
 from ..evaluation.motion_type import by_motion
 from ..evaluation.paired import DEFAULT_REPLICATES, PairedResult, by_source, common_takes, compare
-from ..evaluation.per_source import read_per_take
+from ..evaluation.per_source import Side, read_side
 from ..metrics.arm_chain import ARM_CHAIN_INFO
 from ..metrics.functional import METRIC_INFO
 
@@ -29,33 +28,6 @@ KNOWN = METRIC_INFO | ARM_CHAIN_INFO
 
 DEFAULT_METRICS = ("mpjpe", "hand_pe", "jitter")
 POOLED = "all"
-
-
-@dataclass
-class Side:
-    """One method's seeds: each a {take: {metric: value}}, and the takes' sources."""
-
-    label: str
-    seeds: list[dict[str, dict[str, float]]]
-    sources: dict[str, str]
-
-
-def read_side(specs: list[str]) -> Side:
-    """``FOLDER[:METHOD]`` items (a method's seeds) -> their per-take values."""
-    seeds, sources, labels = [], {}, []
-    for spec in specs:
-        folder, _, method = spec.partition(":") if not Path(spec).exists() else (spec, "", "")
-        path = Path(folder) / "per_take.json"
-        if not path.is_file():
-            raise FileNotFoundError(f"{path}: no per_take.json (make one with `test --run RUN --out {folder}`)")
-        methods, take_sources = read_per_take(json.loads(path.read_text()))
-        method = method or next(iter(methods))
-        if method not in methods:
-            raise ValueError(f"{path} has no method {method!r} (it has: {', '.join(methods)})")
-        seeds.append(methods[method])
-        sources |= take_sources
-        labels.append(f"{folder}:{method}")
-    return Side(labels[0] if len(labels) == 1 else f"{labels[0]} (+{len(labels) - 1} seeds)", seeds, sources)
 
 
 def comparisons(a: Side, b: Side, metrics: tuple[str, ...] = DEFAULT_METRICS,
