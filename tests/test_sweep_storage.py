@@ -210,6 +210,31 @@ def test_journal_fail_running_retries_a_dead_workers_trial(tmp_path):
     assert study.trials[-1].system_attrs["failed_trial"] == 0
 
 
+def test_retry_failed_runs_a_trial_that_raised_again(tmp_path):
+    """A trial whose run raised is FAIL and finished for the grid (a re-run adds nothing);
+    ``--retry-failed`` queues it again, once, and the re-run completes it."""
+    spec = load_spec(synthetic_sweep(tmp_path, phases=("had",), seeds=(1, 2)))
+    url = f"sqlite:///{tmp_path / 's.db'}"
+    quiet_optuna()
+    from had_lightning.sweeps.launch import open_study
+
+    study = open_study(spec, open_storage(url))
+    raised = study.ask()  # as a trial whose objective raised (optimize(catch=...) tells FAIL)
+    raised.suggest_categorical("sampler.phases", ["had"])
+    raised.suggest_categorical("seed", [1, 2])  # the spec's choices, as the objective asks for them
+    study.tell(raised, state=TrialState.FAIL)
+    study, state = launch(spec, url, root=tmp_path / "runs")
+    assert state.left == 0 and len(study.trials) == 2  # the other seed ran; the failed one did not
+    study, state = launch(spec, url, root=tmp_path / "runs", retry_failed_first=True)
+    assert state.left == 0 and len(study.trials) == 3
+    retry = study.trials[-1]
+    assert retry.state is TrialState.COMPLETE and retry.system_attrs["failed_trial"] == raised.number
+    assert retry.params == study.trials[raised.number].params  # the grid point that raised, not another
+    assert_complete(study, 2)  # both seeds now, each once
+    again, _ = launch(spec, url, root=tmp_path / "runs", retry_failed_first=True)
+    assert len(again.trials) == 3  # nothing left to retry
+
+
 def test_only_narrows_a_grid_sweep_for_its_workers_too(tmp_path):
     from had_lightning.sweeps.spec import SpecError
 

@@ -28,7 +28,8 @@ def _sweep(args: argparse.Namespace) -> int:
             work(spec, study, Path(args.root), args.overrides, args.n_trials, heartbeat=has_heartbeat(storage))
             return 0
         study, state = launch(spec, args.storage, args.workers, args.n_trials, args.overrides, args.study_name,
-                              heartbeat, args.root, fail_running_first=args.fail_running)
+                              heartbeat, args.root, fail_running_first=args.fail_running,
+                              retry_failed_first=args.retry_failed)
     except (FileNotFoundError, ValueError) as err:  # ConfigError, SpecError and StorageError are ValueErrors
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -122,6 +123,8 @@ def register(commands) -> None:
                                                      "(RDB storages; default 30)")
     sweep.add_argument("--fail-running", action="store_true",
                        help="first fail and retry every RUNNING trial (journal storage, all workers dead)")
+    sweep.add_argument("--retry-failed", action="store_true",
+                       help="first queue again every FAIL trial (one whose run raised) that has no retry yet")
     sweep.add_argument("--only", action="append", default=[], metavar="AXIS=CHOICE[,...]",
                        help="run part of a grid sweep (repeatable), e.g. --only fold=locomotion --only seed=0; "
                             "its study is NAME.only-...")

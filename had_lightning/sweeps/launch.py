@@ -235,9 +235,25 @@ def fail_running(study: optuna.Study, storage: optuna.storages.BaseStorage) -> l
     return failed
 
 
+def retry_failed(study: optuna.Study, storage: optuna.storages.BaseStorage) -> list[int]:
+    """Queue again every FAIL trial that no trial retries yet (``--retry-failed``): a trial whose
+    objective raised (a fault since fixed) is finished for the grid until it is asked for."""
+    retry = RetryHeartbeatStaleTrialCallback(max_retry=None)  # asked for by name: no retry limit
+    study = optuna.load_study(study_name=study.study_name, storage=storage, sampler=optuna.samplers.RandomSampler())
+    trials = study.get_trials(deepcopy=False)
+    retried = {n for t in trials for n in t.system_attrs.get("retry_history", [])}
+    queued = []
+    for t in trials:
+        if t.state is TrialState.FAIL and t.number not in retried:
+            retry(study, t)
+            queued.append(t.number)
+    return queued
+
+
 def launch(spec: SweepSpec, storage_url: str | None = None, workers: int = 1, n_trials: int | None = None,
            extra: list[str] = (), study_name: str | None = None, heartbeat: int = DEFAULT_HEARTBEAT,
-           root: str | Path | None = None, fail_running_first: bool = False) -> tuple[optuna.Study, Progress]:
+           root: str | Path | None = None, fail_running_first: bool = False,
+           retry_failed_first: bool = False) -> tuple[optuna.Study, Progress]:
     """Create (or load) the study and run it on ``workers`` processes; returns it and its progress."""
     url = storage_url or default_storage(study_name or spec.name)
     storage = open_storage(url, heartbeat)
@@ -247,6 +263,8 @@ def launch(spec: SweepSpec, storage_url: str | None = None, workers: int = 1, n_
         failed = fail_running(study, storage)
         if failed:
             print(f"failed and queued again: trials {failed}")
+    if retry_failed_first and (queued := retry_failed(study, storage)):
+        print(f"failed trials queued again: {queued}")
     heartbeat_on = has_heartbeat(storage)
     if workers <= 1:
         return study, work(spec, study, root, extra, n_trials, heartbeat=heartbeat_on)
