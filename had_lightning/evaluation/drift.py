@@ -113,6 +113,16 @@ class Reference:
         return zs, zt
 
 
+#: The hands :func:`wrist_bend` measures, left then right.
+HANDS = (Joint.l_wrist, Joint.r_wrist)
+
+
+def _forearm_rest(offsets: torch.Tensor) -> torch.Tensor:
+    """(2, 3) each hand's elbow -> wrist unit direction in the T-pose of ``offsets`` (22, 3)."""
+    rest = torch.stack([offsets[h] for h in HANDS]).double()
+    return rest / rest.norm(dim=-1, keepdim=True)
+
+
 def wrist_bend(seq: SequenceFeatures, offsets: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """Each hand tracker's frame against its forearm, one take: ((T, 2) angles in degrees,
     (T, 2, 3) unit directions), left hand then right.
@@ -122,15 +132,12 @@ def wrist_bend(seq: SequenceFeatures, offsets: torch.Tensor) -> tuple[torch.Tens
     every frame is the world's (identity rotations, ``offsets`` (22, 3) of the skeleton the
     take is posed with). 0: the hand straight on the forearm as in the T-pose.
     """
-    hands = (Joint.l_wrist, Joint.r_wrist)
-    columns = (SPARSE_ORIENTATION.start + 6 * TRACKERS.index(h) for h in hands)
+    columns = (SPARSE_ORIENTATION.start + ROT6D_DIM * TRACKERS.index(h) for h in HANDS)
     frames = torch.stack([rot6d_to_matrix(seq.sparse[:, c:c + ROT6D_DIM].double()) for c in columns], 1)  # (T, 2, 3, 3)
-    forearm = torch.stack([seq.positions[:, h] - seq.positions[:, PARENTS[h]] for h in hands], 1).double()
+    forearm = torch.stack([seq.positions[:, h] - seq.positions[:, PARENTS[h]] for h in HANDS], 1).double()
     seen = (frames.transpose(-1, -2) @ forearm.unsqueeze(-1)).squeeze(-1)  # (T, 2, 3) in the hand's frame
     seen = seen / seen.norm(dim=-1, keepdim=True).clamp_min(1e-9)
-    rest = torch.stack([offsets[h] for h in hands]).double()
-    rest = rest / rest.norm(dim=-1, keepdim=True)
-    angle = torch.rad2deg(torch.acos((seen * rest).sum(-1).clamp(-1.0, 1.0)))
+    angle = torch.rad2deg(torch.acos((seen * _forearm_rest(offsets)).sum(-1).clamp(-1.0, 1.0)))
     return angle, seen
 
 
@@ -215,7 +222,7 @@ def measure_drift(reference: Reference, sequences: Sequence[SequenceFeatures], o
     targets = {src: {g: t[1].group(c) for g, c in TARGET_GROUPS.items()} for src, t in tallies.items()}
     joints = {src: {name: t[1].group(_joints_6d((j,))) for j, name in enumerate(JOINT_NAMES)}
               for src, t in tallies.items()}
-    rest = torch.stack([offsets[h] / offsets[h].norm() for h in (Joint.l_wrist, Joint.r_wrist)]).double()
+    rest = _forearm_rest(offsets)
     wrists = {src: _bend_summary(torch.cat([b[0] for b in pairs]), torch.cat([b[1] for b in pairs]), rest)
               for src, pairs in bends.items()}
     return DriftResult(inputs, targets, per_take, take_sources, {src: t[0].frames for src, t in tallies.items()},

@@ -14,7 +14,7 @@ from __future__ import annotations
 import re
 from collections.abc import Mapping, Sequence
 
-from .paired import source_of
+from .paired import group_takes, source_of
 
 #: Bandai-Namco's clip names: dataset-<n>_<content>_<style>_<take number>.
 BANDAI_CLIP = re.compile(r"^dataset-\d+_(?P<content>.+)_(?P<style>[^_]+)_\d+$")
@@ -31,7 +31,4 @@ def motion_type(take: str, sources: Mapping[str, str] | None = None) -> str:
 
 def by_motion(takes: Sequence[str], sources: Mapping[str, str] | None = None) -> dict[str, list[str]]:
     """{motion type: its takes}, sorted by name."""
-    groups: dict[str, list[str]] = {}
-    for take in takes:
-        groups.setdefault(motion_type(take, sources), []).append(take)
-    return dict(sorted(groups.items()))
+    return dict(sorted(group_takes(takes, lambda take: motion_type(take, sources)).items()))

@@ -19,7 +19,7 @@ takes the interval is wide, which is the point: such claims come out ``unresolve
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from enum import Enum
 
@@ -123,10 +123,15 @@ def source_of(take: str, sources: Mapping[str, str] | None = None) -> str:
     return take.split("/", 1)[0]
 
 
-def by_source(takes: Sequence[str], sources: Mapping[str, str] | None = None) -> dict[str, list[str]]:
-    """{source: its takes}, sources in first-seen order."""
+def group_takes(takes: Sequence[str], key: Callable[[str], str]) -> dict[str, list[str]]:
+    """{key(take): its takes}, groups in first-seen order."""
     groups: dict[str, list[str]] = {}
     for take in takes:
-        groups.setdefault(source_of(take, sources), []).append(take)
+        groups.setdefault(key(take), []).append(take)
     return groups
+
+
+def by_source(takes: Sequence[str], sources: Mapping[str, str] | None = None) -> dict[str, list[str]]:
+    """{source: its takes}, sources in first-seen order."""
+    return group_takes(takes, lambda take: source_of(take, sources))
 

@@ -217,13 +217,18 @@ def work(spec: SweepSpec, study: optuna.Study, root: Path, extra: list[str] = ()
             return state  # journal: nobody can tell a dead worker's RUNNING trial from a live one
 
 
+def _without_grid(study: optuna.Study, storage: optuna.storages.BaseStorage) -> optuna.Study:
+    """The same study loaded without the grid sampler, to tell and queue trials through:
+    GridSampler.after_trial calls study.stop() once every grid point has been tried, which is
+    an error outside optimize()."""
+    return optuna.load_study(study_name=study.study_name, storage=storage, sampler=optuna.samplers.RandomSampler())
+
+
 def fail_running(study: optuna.Study, storage: optuna.storages.BaseStorage) -> list[int]:
     """Fail every RUNNING trial and queue its retry (``--fail-running``: for a journal storage
     after its workers died; never while a worker is alive)."""
     retry = RetryHeartbeatStaleTrialCallback(max_retry=MAX_RETRY)
-    # Told through a study without the grid sampler: GridSampler.after_trial calls study.stop()
-    # once every grid point has been tried, which is an error outside optimize().
-    study = optuna.load_study(study_name=study.study_name, storage=storage, sampler=optuna.samplers.RandomSampler())
+    study = _without_grid(study, storage)
     failed = []
     for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
         try:
@@ -239,7 +244,7 @@ def retry_failed(study: optuna.Study, storage: optuna.storages.BaseStorage) -> l
     """Queue again every FAIL trial that no trial retries yet (``--retry-failed``): a trial whose
     objective raised (a fault since fixed) is finished for the grid until it is asked for."""
     retry = RetryHeartbeatStaleTrialCallback(max_retry=None)  # asked for by name: no retry limit
-    study = optuna.load_study(study_name=study.study_name, storage=storage, sampler=optuna.samplers.RandomSampler())
+    study = _without_grid(study, storage)
     trials = study.get_trials(deepcopy=False)
     retried = {n for t in trials for n in t.system_attrs.get("retry_history", [])}
     queued = []
