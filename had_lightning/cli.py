@@ -100,6 +100,32 @@ def _data_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _data_mapping(args: argparse.Namespace) -> int:
+    """``data mapping FILE``: the skeleton mapping a file is read with, as YAML ``--mapping`` takes."""
+    import yaml
+
+    from .data.convert import ReaderOptions, read_source
+    from .data.infer_mapping import INFERRED_NAME
+    from .data.motion import MocapError
+    from .data.retarget import BUNDLED_MAPPINGS, mapping_dict
+
+    try:
+        _, mapping = read_source(Path(args.file), ReaderOptions(mappings=args.mapping or []))
+    except (MocapError, OSError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    if mapping.name == INFERRED_NAME:
+        origin = ("inferred from its joint names and tree (had_lightning/data/infer_mapping.py): check it; "
+                  "to change it, edit a copy and pass it to data prepare --mapping")
+    else:
+        origin = "the bundled mapping" if mapping.name in BUNDLED_MAPPINGS else "your mapping"
+    text = f"# {args.file}: {origin}\n" + yaml.safe_dump(mapping_dict(mapping), sort_keys=False)
+    if args.out:
+        Path(args.out).write_text(text)
+    print(text, end="")
+    return 0
+
+
 def _threads(args: argparse.Namespace) -> str | None:
     """Apply ``--threads N``; an error line if N is not a positive count."""
     if args.threads is None:
@@ -220,6 +246,12 @@ def build_parser() -> argparse.ArgumentParser:
     info = data_commands.add_parser("info", help="print the cache's summary")
     info.add_argument("--cache", help="cache folder (default: cache/cmu_bandai2)")
     info.set_defaults(func=_data_info)
+    mapping = data_commands.add_parser(
+        "mapping", help="print the skeleton mapping a motion file is read with (bundled, yours, or inferred)")
+    mapping.add_argument("file", help="a BVH or ASF/AMC motion file")
+    mapping.add_argument("--mapping", action="append", help="YAML skeleton mapping to try first (repeatable)")
+    mapping.add_argument("--out", help="also write the mapping's YAML here")
+    mapping.set_defaults(func=_data_mapping)
 
     fit = commands.add_parser("fit", help="train (default: the HAN-SP/HAN-AP pair on the bundled data)")
     fit.add_argument("-c", "--config", action="append", help="YAML config file (repeatable, later wins)")

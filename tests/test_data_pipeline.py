@@ -457,8 +457,10 @@ def _write_split(folder: Path) -> Path:
     return path
 
 
-def _rename_joints(bvh_text: str, prefix: str) -> str:
-    return re.sub(r"^(\s*(?:ROOT|JOINT)\s+)(\S+)", lambda m: m.group(1) + prefix + m.group(2), bvh_text, flags=re.M)
+def _opaque_joints(bvh_text: str) -> str:
+    """Every joint named J00, J01, ...: no mapping fits it and none can be read from the names."""
+    numbers = iter(range(1000))
+    return re.sub(r"^(\s*(?:ROOT|JOINT)\s+)(\S+)", lambda m: f"{m.group(1)}J{next(numbers):02d}", bvh_text, flags=re.M)
 
 
 def _motion_rows(text: str) -> tuple[str, list[str]]:
@@ -491,7 +493,7 @@ def _bad_inputs(src: Path, mocap_root: Path) -> dict[str, str]:
     nan = list(rows)
     nan[3] = re.sub(r"^(\S+ \S+) \S+", r"\1 nan", nan[3].strip())
     (src / "nan.bvh").write_text("\n".join([header, *nan]))
-    (src / "unknown.bvh").write_text(_rename_joints(text, "Q_"))
+    (src / "unknown.bvh").write_text(_opaque_joints(text))
     (src / "ten_fps.bvh").write_text(re.sub(r"Frame Time:\s*\S+", "Frame Time: 0.1", text))
     (src / "orphan").mkdir()
     shutil.copyfile(mocap_root / "cmu/asfamc/02/02_01.amc", src / "orphan" / "02_01.amc")
@@ -544,7 +546,7 @@ def test_cli_prepare_exit_codes_and_info(mocap_root: Path, tmp_path: Path, capsy
     for folder in (bad, mixed):
         folder.mkdir()
         (folder / "empty.bvh").write_text("")
-    (bad / "unknown.bvh").write_text(_rename_joints(text, "Q_"))
+    (bad / "unknown.bvh").write_text(_opaque_joints(text))
     (mixed / "good.bvh").write_text(text)
     split = str(_write_split(tmp_path))
 
@@ -576,10 +578,13 @@ def test_a_user_yaml_mapping_for_renamed_joints(mocap_root: Path, tmp_path: Path
     src = tmp_path / "src"
     src.mkdir()
     renamed = src / "renamed.bvh"
-    renamed.write_text(_rename_joints(original.read_text(), "X_"))
+    text = original.read_text()
+    renamed.write_text(_opaque_joints(text))
+    opaque = dict(zip(re.findall(r"^\s*(?:ROOT|JOINT)\s+(\S+)", text, flags=re.M),
+                      re.findall(r"^\s*(?:ROOT|JOINT)\s+(\S+)", renamed.read_text(), flags=re.M)))
     bundled = yaml.safe_load((Path(cache_module.__file__).parent / "mappings" / "mb.yaml").read_text())
     mapping = tmp_path / "renamed_mb.yaml"
-    mapping.write_text(yaml.safe_dump({"name": "renamed_mb", "joints": {k: f"X_{v}" for k, v in bundled["joints"].items()}}))
+    mapping.write_text(yaml.safe_dump({"name": "renamed_mb", "joints": {k: opaque[v] for k, v in bundled["joints"].items()}}))
 
     with pytest.raises(MocapError, match="unknown skeleton"):
         convert_file(renamed, ReaderOptions())
@@ -601,7 +606,7 @@ def test_a_user_yaml_mapping_for_renamed_joints(mocap_root: Path, tmp_path: Path
         np.testing.assert_allclose(z["root_translation"], expected.root_translation, atol=1e-6)
     # Editing the mapping file makes the next prepare convert again.
     assert prepare([src], out, load_split(_write_split(tmp_path)), options, progress=False).reused == 1
-    mapping.write_text(mapping.read_text().replace("head: X_Head", "head: X_Neck1"))
+    mapping.write_text(mapping.read_text().replace(f"head: {opaque['Head']}", f"head: {opaque['Neck1']}"))
     assert prepare([src], out, load_split(_write_split(tmp_path)), options, progress=False).converted == 1
 
 

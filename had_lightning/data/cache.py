@@ -41,6 +41,7 @@ from .convert import ReaderOptions, check_values, convert_file, read_any, read_s
 from .motion import MocapError, Motion22
 from .integrity import Journal, entry_intact, file_checksum, load_arrays, read_journal
 from .resample import joint_jumps
+from .infer_mapping import INFERRED_NAME
 from .retarget import load_mapping
 from .sources import MOTION_SUFFIXES, MotionItem, SourceError, content_hash, discover  # noqa: F401 (re-exported)
 from .splits import EXCLUDED, SIDES, SplitSpec, assign_sides, check_split_matches
@@ -238,7 +239,7 @@ def _prepare(sources: list[Path], out: Path, split: SplitSpec, options: ReaderOp
             report.converted += 1
     finally:
         stored.close()
-    report.notes += _frame_rate_notes(report.entries)
+    report.notes += _frame_rate_notes(report.entries) + _inferred_mapping_notes(report.entries)
     report.left_out = dict(left_out)
     _write_dataset_files(out, report, split)
     stored.finish()
@@ -334,6 +335,15 @@ def _frame_rate_notes(entries: list[TakeEntry]) -> list[str]:
         "each was resampled to 60 fps from its own header rate (pass --fps to override them all)"
         for archive, c in rates.items() if len(c) > 1
     ]
+
+
+def _inferred_mapping_notes(entries: list[TakeEntry]) -> list[str]:
+    """One line when takes were read with a mapping inferred from their joint names (``infer_mapping``)."""
+    inferred = [e for e in entries if e.file and e.mapping == INFERRED_NAME]
+    if not inferred:
+        return []
+    return [f"{len(inferred)} take(s) on a skeleton no mapping names (e.g. {inferred[0].source_file}) were read "
+            f"with the mapping inferred from their joint names: check it with `data mapping FILE`"]
 
 
 def _write_dataset_files(out: Path, report: PrepareReport, split: SplitSpec) -> None:

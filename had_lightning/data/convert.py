@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import zipfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path, PurePosixPath
 
 import numpy as np
@@ -56,6 +56,8 @@ def read_source(
 
         raw = read_bvh(name, fps=options.fps, unit=None, text=text)
         mapping = detect_mapping(raw, mappings)
+        if mapping.up_axis:  # a Z-up BVH: its height (for the unit) is along z too
+            raw = replace(raw, up_axis=mapping.up_axis)
         if options.unit != "auto":
             scale = unit_scale(raw, options.unit, name)
         elif mapping.unit:

@@ -25,7 +25,8 @@ axis) declares its joints' T-pose frames in the mapping (``rest_frames:``, see
 ``apply_rest_frames``); the source is re-expressed in world-aligned T-pose frames first,
 so the rotations that come out do not depend on the rest frames it chose (the leaves'
 twist included, which no rest geometry shows; ``tests/test_rest_invariance.py``). A
-mapping may also name the files' length unit (``unit: cm``).
+mapping may also name the files' length unit (``unit: cm``) and their world's up axis
+(``up_axis: z`` for a Z-up BVH; by default the reader's: y for BVH and ASF).
 
 Frames: the source world is turned to Z-up by pre-multiplying the root orientation
 and translation (``Y_UP_TO_Z_UP``), which leaves the body frame SMPL's (Y up, facing
@@ -71,6 +72,7 @@ class SkeletonMapping:
     # source's zero pose is its T-pose (CMU). See ``apply_rest_frames``.
     rest_frames: dict[str, np.ndarray] = field(default_factory=dict)
     unit: str | None = None  # the files' length unit (``units.UNITS`` name), None: --unit / auto
+    up_axis: str | None = None  # the files' world up axis ("y" or "z"), None: the reader's (SourceMotion.up_axis)
 
     @property
     def source_joints(self) -> set[str]:
@@ -102,7 +104,11 @@ def parse_mapping(data: dict, origin: str = "<mapping>") -> SkeletonMapping:
             raise MocapError(origin, f"unit: unknown unit {unit!r}; use one of {', '.join(UNITS)}")
         unit = str(unit)
     frames = {str(joint): _rest_frame(spec, origin, str(joint)) for joint, spec in (data.get("rest_frames") or {}).items()}
-    return SkeletonMapping(name=str(data.get("name", Path(origin).stem)), points=points, rest_frames=frames, unit=unit)
+    up_axis = data.get("up_axis")
+    if up_axis is not None and str(up_axis).lower() not in ("y", "z"):
+        raise MocapError(origin, f"up_axis: {up_axis!r}; use y or z")
+    return SkeletonMapping(name=str(data.get("name", Path(origin).stem)), points=points, rest_frames=frames, unit=unit,
+                           up_axis=None if up_axis is None else str(up_axis).lower())
 
 
 #: Words a ``rest_frames`` entry may use for a body-frame direction.
@@ -152,7 +158,8 @@ BUNDLED_MAPPINGS = ("daz", "mb", "max", "asf", "amass", "bandai2")
 
 
 def detect_mapping(motion: SourceMotion, extra: list[SkeletonMapping] = ()) -> SkeletonMapping:
-    """The first mapping (user ones first) whose source joints all exist in the skeleton."""
+    """The first mapping (user ones first) whose source joints all exist in the skeleton; else
+    the one its names and tree give (``infer_mapping``, named ``auto``), or MocapError."""
     names = set(motion.skeleton.names)
     candidates = list(extra) + [load_mapping(n) for n in BUNDLED_MAPPINGS]
     if motion.skeleton_kind:
@@ -160,10 +167,26 @@ def detect_mapping(motion: SourceMotion, extra: list[SkeletonMapping] = ()) -> S
     for mapping in candidates:
         if mapping.source_joints <= names:
             return mapping
-    raise MocapError(
-        motion.source_path,
-        "unknown skeleton (no bundled mapping fits its joint names); pass a YAML mapping with --mapping",
-    )
+    from .infer_mapping import infer_mapping  # it builds on this module's types
+
+    return infer_mapping(motion.skeleton, motion.source_path)
+
+
+def mapping_dict(mapping: SkeletonMapping) -> dict:
+    """The YAML form ``parse_mapping`` reads back into the same mapping."""
+    joints = {name: (p.attach if p.towards is None else {"between": [p.attach, p.towards], "at": p.at})
+              for name, p in mapping.points.items()}
+    data: dict = {"name": mapping.name, "joints": joints}
+    if mapping.unit:
+        data["unit"] = mapping.unit
+    if mapping.up_axis:
+        data["up_axis"] = mapping.up_axis
+    if mapping.rest_frames:
+        words = {direction: word for word, direction in DIRECTION_WORDS.items()}
+        data["rest_frames"] = {
+            joint: [words.get(tuple(float(v) for v in column), [float(v) for v in column]) for column in frame.T]
+            for joint, frame in mapping.rest_frames.items()}
+    return data
 
 
 def retarget(motion: SourceMotion, mapping: SkeletonMapping | None = None) -> Motion22:
@@ -213,12 +236,13 @@ def retarget(motion: SourceMotion, mapping: SkeletonMapping | None = None) -> Mo
     local22 = global_to_local(global_rot)
     root_world = target_pos[:, Joint.pelvis]  # the pelvis rests at the origin; translation carries it
 
-    if motion.up_axis.lower() == "y":
+    up_axis = (mapping.up_axis or motion.up_axis).lower()
+    if up_axis == "y":
         turn = torch.from_numpy(Y_UP_TO_Z_UP)
         local22[:, Joint.pelvis] = turn @ local22[:, Joint.pelvis]
         root_world = root_world @ turn.T
-    elif motion.up_axis.lower() != "z":
-        raise MocapError(motion.source_path, f"unsupported up axis {motion.up_axis!r} (expected y or z)")
+    elif up_axis != "z":
+        raise MocapError(motion.source_path, f"unsupported up axis {up_axis!r} (expected y or z)")
 
     return Motion22(
         local_rotations=local22.numpy(),
