@@ -78,10 +78,11 @@ CONVENTIONS = {
               "LeftFirstFinger", "LeftThumb"],
     "optitrack": ["Hip", "LHipJ", "LThigh", "LShin", "LFoot", "LToe", "Ab", "Spine", "Chest", "Neck", "Neck2", "Head",
                   "LShoulder", "LUArm", "LFArm", "LHand", "LFingers", "LIndex1", "LThumb1"],
-    "biped": ["Bip01_Pelvis", "Bip01_L_HipJoint", "Bip01_L_Thigh", "Bip01_L_Calf", "Bip01_L_Foot", "Bip01_L_Toe0",
-              "Bip01_Spine", "Bip01_Spine1", "Bip01_Spine2", "Bip01_Neck", "Bip01_Neck1", "Bip01_Head",
-              "Bip01_L_Clavicle", "Bip01_L_UpperArm", "Bip01_L_Forearm", "Bip01_L_Hand", "Bip01_L_Finger0",
-              "Bip01_L_Finger1", "Bip01_L_Finger2"],
+    # 3ds Max Biped: names with spaces, as its BVH export writes them
+    "biped": ["Bip01 Pelvis", "Bip01 L HipJoint", "Bip01 L Thigh", "Bip01 L Calf", "Bip01 L Foot", "Bip01 L Toe0",
+              "Bip01 Spine", "Bip01 Spine1", "Bip01 Spine2", "Bip01 Neck", "Bip01 Neck1", "Bip01 Head",
+              "Bip01 L Clavicle", "Bip01 L UpperArm", "Bip01 L Forearm", "Bip01 L Hand", "Bip01 L Finger0",
+              "Bip01 L Finger1", "Bip01 L Finger2"],
     # Kinect: side last, ShoulderLeft is the upper arm, WristLeft the wrist before HandLeft
     "kinect": ["SpineBase", "PelvisLeft", "HipLeft", "KneeLeft", "AnkleLeft", "FootLeft", "SpineLow", "SpineMid",
                "SpineShoulder", "Neck", "NeckUpper", "Head", "CollarLeft", "ShoulderLeft", "ElbowLeft", "WristLeft",
@@ -96,7 +97,7 @@ CONVENTIONS = {
 
 def _right(name: str, convention: str) -> str:
     """The right side's name of a left joint in a convention."""
-    swaps = [("Left", "Right"), ("_L_", "_R_"), (r"\.L", ".R"), ("_l$", "_r")]
+    swaps = [("Left", "Right"), ("_L_", "_R_"), (" L ", " R "), (r"\.L", ".R"), ("_l$", "_r")]
     swaps += [("^L(?=[A-Z])", "R")] if convention in ("optitrack", "mb") else []
     for left, right in swaps:
         if re.search(left, name):
