@@ -107,7 +107,7 @@ def _data_mapping(args: argparse.Namespace) -> int:
     from .data.convert import ReaderOptions, read_source
     from .data.infer_mapping import INFERRED_NAME
     from .data.motion import MocapError
-    from .data.retarget import BUNDLED_MAPPINGS, mapping_dict
+    from .data.mapping import BUNDLED_MAPPINGS, mapping_dict
 
     try:
         _, mapping = read_source(Path(args.file), ReaderOptions(mappings=args.mapping or []))

@@ -120,6 +120,10 @@ class TrainConfig:
     # run folder: its weights, optimiser state and place in the data, then this config's
     # schedule (a cooldown) to train.max_steps. None: start afresh (or resume last.ckpt).
     branch_from: str | None = None
+    # An exponential moving average of the weights (training/ema.py; not in the paper): 0 off,
+    # else its decay d < 1 (warmed up: min(d, (1 + n) / (10 + n)) after n steps). Validation,
+    # best.ckpt and every checkpoint's weights are then the average.
+    ema_decay: float = 0.0
     # A NaN/inf loss or gradient: stop (the default: a diverged run is never silent) or skip
     # the batch (no update, counted); non-finite weights stop either way (training/finite.py).
     on_nonfinite: NonFinite = NonFinite.stop
@@ -280,6 +284,7 @@ def validate(cfg: ExperimentConfig) -> ExperimentConfig:
         ("train.keep_every_n_steps", t.keep_every_n_steps >= 0, f"{t.keep_every_n_steps} (need >= 0; 0: none)"),
         ("train.checkpoint_every_n_steps", t.checkpoint_every_n_steps >= 0, f"{t.checkpoint_every_n_steps} (need >= 0; 0: epochs only)"),
         ("train.optim.lr", o.lr >= 0, f"{o.lr} (need >= 0)"),
+        ("train.ema_decay", 0.0 <= t.ema_decay < 1.0, f"{t.ema_decay} (need 0 <= d < 1; 0: no average)"),
         ("train.optim.grad_clip", o.grad_clip >= 0, f"{o.grad_clip} (need >= 0; 0: no clipping)"),
         ("train.optim.warmup_steps", o.warmup_steps >= 0, f"{o.warmup_steps} (need >= 0; 0: none)"),
         ("train.optim.cooldown_steps", o.cooldown_steps >= 0, f"{o.cooldown_steps} (need >= 0; 0: none)"),

@@ -9,7 +9,7 @@ from had_lightning.apps.bvh_writer import JOINT_CHANNELS, matrix_to_euler_zxy, w
 from had_lightning.data.bvh import guess_unit_scale, read_bvh
 from had_lightning.data.cache import ReaderOptions, convert_file
 from had_lightning.data.dataset import MotionCache
-from had_lightning.data.retarget import detect_mapping
+from had_lightning.data.infer_mapping import detect_mapping
 from had_lightning.geometry import JOINT_NAMES, axis_angle_to_matrix, euler_to_matrix, forward_kinematics, rot6d_to_matrix
 
 

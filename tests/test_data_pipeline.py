@@ -26,7 +26,8 @@ from had_lightning.data.cache import ReaderOptions, convert_file, load_manifest,
 from had_lightning.data.dataset import CropDataset, MotionCache, SkeletonPolicy
 from had_lightning.data.motion import MocapError, Motion22
 from had_lightning.data.resample import joint_jumps, resample
-from had_lightning.data.retarget import load_mapping, retarget
+from had_lightning.data.mapping import load_mapping
+from had_lightning.data.retarget import retarget
 from had_lightning.data.splits import EXCLUDED, SIDES, load_split
 from had_lightning.geometry import JOINT_NAMES, NUM_JOINTS, PARENTS, TRACKERS, Joint, forward_kinematics
 

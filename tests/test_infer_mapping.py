@@ -22,15 +22,9 @@ from had_lightning.data.asfamc import read_amc
 from had_lightning.data.bvh import read_bvh
 from had_lightning.data.cache import ReaderOptions, convert_file
 from had_lightning.data.infer_mapping import INFERRED_NAME, _Tree, infer_mapping, infer_points, read_name
+from had_lightning.data.mapping import BUNDLED_MAPPINGS, load_mapping, mapping_dict, parse_mapping
 from had_lightning.data.motion import MocapError, SourceMotion, SourceSkeleton
-from had_lightning.data.retarget import (
-    BUNDLED_MAPPINGS,
-    Y_UP_TO_Z_UP,
-    load_mapping,
-    mapping_dict,
-    parse_mapping,
-    retarget,
-)
+from had_lightning.data.retarget import Y_UP_TO_Z_UP, retarget
 from had_lightning.data.units import unit_scale
 
 MB_TAKE = "cmu/bvh/mb/02_01.bvh"

@@ -21,7 +21,9 @@ from scipy.spatial.transform import Rotation
 from had_lightning.data.bvh import read_bvh
 from had_lightning.data.cache import ReaderOptions, convert_file
 from had_lightning.data.motion import Motion22, SourceMotion
-from had_lightning.data.retarget import T_POSE_DIRECTIONS, apply_rest_frames, detect_mapping, load_mapping
+from had_lightning.data.infer_mapping import detect_mapping
+from had_lightning.data.mapping import load_mapping
+from had_lightning.data.retarget import T_POSE_DIRECTIONS, apply_rest_frames
 from had_lightning.data.sources import MotionItem
 from had_lightning.geometry import JOINT_NAMES, PARENTS, Joint
 

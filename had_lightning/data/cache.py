@@ -42,7 +42,7 @@ from .motion import MocapError, Motion22
 from .integrity import Journal, entry_intact, file_checksum, load_arrays, read_journal
 from .resample import joint_jumps
 from .infer_mapping import INFERRED_NAME
-from .retarget import load_mapping
+from .mapping import load_mapping
 from .sources import MOTION_SUFFIXES, MotionItem, SourceError, content_hash, discover  # noqa: F401 (re-exported)
 from .splits import EXCLUDED, SIDES, SplitSpec, assign_sides, check_split_matches
 from .summary import format_summary, summary_rows  # noqa: F401 (re-exported)

@@ -10,7 +10,9 @@ import numpy as np
 
 from .motion import MocapError, Motion22, SourceMotion
 from .resample import drop_synthetic_tpose, resample
-from .retarget import SkeletonMapping, detect_mapping, load_mapping, retarget
+from .infer_mapping import detect_mapping
+from .mapping import SkeletonMapping, load_mapping
+from .retarget import retarget
 from .sources import MotionItem
 from .units import check_unit, scaled, unit_scale
 

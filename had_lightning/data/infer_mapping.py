@@ -1,6 +1,6 @@
 """A skeleton mapping for a skeleton nobody wrote one for, read from its joint names and tree.
 
-``retarget.detect_mapping`` first tries the user's and the bundled mappings
+``detect_mapping`` first tries the user's and the bundled mappings
 (``mappings/*.yaml``) by their exact joint names. Another studio's files (Mixamo, Xsens,
 OptiTrack, Unreal, Rokoko, Perception Neuron, 3ds Max Biped, Blender rigs) name the same
 body parts in other ways; ``infer_mapping`` builds the 22-joint mapping from:
@@ -36,8 +36,8 @@ import re
 import numpy as np
 
 from ..geometry import JOINT_NAMES
-from .motion import MocapError, SourceSkeleton
-from .retarget import SkeletonMapping, TargetPoint
+from .mapping import BUNDLED_MAPPINGS, SkeletonMapping, TargetPoint, load_mapping
+from .motion import MocapError, SourceMotion, SourceSkeleton
 
 #: The name an inferred mapping carries (the cache manifest's ``mapping`` of its takes).
 INFERRED_NAME = "auto"
@@ -152,6 +152,19 @@ class _Tree:
     def common_ancestor(self, a: int, b: int) -> int:
         above = set(self.ancestors(a))
         return next(j for j in self.ancestors(b) if j in above)
+
+
+def detect_mapping(motion: SourceMotion, extra: list[SkeletonMapping] = ()) -> SkeletonMapping:
+    """The first mapping (user ones first) whose source joints all exist in the skeleton; else
+    the one its names and tree give (``infer_mapping``, named ``auto``), or MocapError."""
+    names = set(motion.skeleton.names)
+    candidates = list(extra) + [load_mapping(n) for n in BUNDLED_MAPPINGS]
+    if motion.skeleton_kind:
+        candidates.sort(key=lambda m: m.name != motion.skeleton_kind)
+    for mapping in candidates:
+        if mapping.source_joints <= names:
+            return mapping
+    return infer_mapping(motion.skeleton, motion.source_path)
 
 
 def infer_mapping(skeleton: SourceSkeleton, path: str = "") -> SkeletonMapping:

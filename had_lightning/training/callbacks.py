@@ -12,7 +12,8 @@ import math
 import os
 import sys
 from pathlib import Path
-from typing import Any, Callable
+from contextlib import nullcontext
+from typing import Any, Callable, ContextManager
 
 import lightning as L
 import torch
@@ -93,12 +94,14 @@ class ProtocolValidation(L.Callback):
 
     Each validation is one JSON line ``{"epoch", "step", <method>: {metric: value}}`` in
     ``history_file`` (appended; ``resume.trim_history`` keeps it one history on a resume).
-    ``progress``: a per-take bar on stderr while it runs.
+    ``progress``: a per-take bar on stderr while it runs. ``weights(module)``: a context in
+    which the module holds the weights to score (``EMA.averaged``); None: its own.
     """
 
     def __init__(self, sequences: list, offsets: torch.Tensor, window: int, every_n_epochs: int = 1,
                  batch_windows: int = 64, methods: list[str] | None = None, history_file: str | Path | None = None,
-                 progress: bool = False) -> None:
+                 progress: bool = False, weights: Callable[[L.LightningModule], ContextManager] | None = None) -> None:
+        self.weights = weights
         self.sequences = sequences
         self.offsets = offsets
         self.window = window
@@ -121,7 +124,8 @@ class ProtocolValidation(L.Callback):
         was_training = pl_module.training
         pl_module.eval()
         record = {"epoch": trainer.current_epoch, "step": trainer.global_step}
-        with torch.inference_mode(), torch.autocast("cpu", enabled=False):
+        scored = self.weights(pl_module) if self.weights is not None else nullcontext()
+        with scored, torch.inference_mode(), torch.autocast("cpu", enabled=False):
             for name in self.methods or pl_module.method_names(ablations=False):
                 means = evaluate_sharded(pl_module, name, self.sequences, self.offsets, self.window,
                                          self.batch_windows, trainer, progress=self.progress)

@@ -40,6 +40,7 @@ from ..evaluation import EvalResult, MeanPosePredictor, evaluate, evaluate_groun
 from ..evaluation.loop import IK_SUFFIX, predict_sequences, score
 from ..evaluation.per_source import source_tables, write_source_records
 from .callbacks import ProtocolValidation, TakeProgress, TrainingCurve
+from .ema import EMA
 from .finite import FiniteGuard, NonFiniteError, check_finite_metrics, nonfinite_count
 from .scored import ScoredOn, check_same_table, weights_stamp
 from .module import MotionModule
@@ -232,8 +233,10 @@ def fit(cfg: ExperimentConfig, callbacks: list[L.Callback] = (), launch: bool = 
     module = MotionModule(to_container(cfg), cache.normalizer.mean, cache.normalizer.std, cache.offsets)
     t = cfg.trainer
     history = run_dir / "val_history.jsonl"
+    ema = EMA(cfg.train.ema_decay) if cfg.train.ema_decay else None
     validation = ProtocolValidation(val_sequences, cache.offsets, cfg.data.window, cfg.eval.every_n_epochs,
-                                    cfg.eval.batch_windows, history_file=history, progress=t.enable_progress_bar)
+                                    cfg.eval.batch_windows, history_file=history, progress=t.enable_progress_bar,
+                                    weights=ema.averaged if ema else None)
     primary = module.method_names()[0]
     curve = TrainingCurve(run_dir / "training_curve.png", history, primary, t.log_every_n_steps)
     best = ModelCheckpoint(dirpath=ckpt_dir, filename="best", monitor=f"val/{primary}/mpjpe", mode="min",
@@ -247,6 +250,7 @@ def fit(cfg: ExperimentConfig, callbacks: list[L.Callback] = (), launch: bool = 
         num_nodes=t.num_nodes, log_every_n_steps=t.log_every_n_steps, enable_progress_bar=t.enable_progress_bar,
         deterministic=t.deterministic, gradient_clip_val=cfg.train.optim.grad_clip or None,
         callbacks=[FiniteGuard(cfg.train.on_nonfinite, ckpt_dir / LAST),  # first: before any checkpoint of a step
+                   *([ema] if ema else []),  # the average moves before any checkpoint of the step holds it
                    validation, *callbacks, curve, BudgetCheckpoints(run_dir, cfg.train.keep_every_n_steps, log_last=cfg.train.optim.cooldown_steps > 0), best,
                    ResumeCheckpoint(ckpt_dir, cfg.train.checkpoint_every_n_steps)],
         logger=_loggers(cfg, run_dir, resume), limit_val_batches=0,
