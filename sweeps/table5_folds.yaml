@@ -1,8 +1,8 @@
 # Table 5 on this data as one sweep (issue 22): every method, 2 seeds, the same budget, on
 # three folds, plain, with the training-crop augmentation (configs/augment/full.yaml), with
 # the wrists' FK loss term (configs/remedy/hands.yaml), as each method ships, and as it ships
-# seeing the trackers on the floor (configs/remedy/floor.yaml) or with its hands turned on
-# the forearm (configs/remedy/wrist_bend.yaml):
+# seeing the trackers on the floor (configs/remedy/floor.yaml), with its hands turned on
+# the forearm (configs/remedy/wrist_bend.yaml) or with an average of its weights (train.ema_decay):
 #   bandai2_to_cmu  train on bandai2 (3.5 h; walks, runs, turns, waves, raised hands), test on
 #                   the 8 CMU test takes (another studio, other motion)
 #   cmu_to_bandai2  train on CMU (24 min), test on bandai2's 286 test clips
@@ -55,6 +55,9 @@ space:
     # HAD as the paper's words say it (configs/experiment/paper_literal.yaml; HAD only: run
     # --only method=had --only recipe=paper_literal): beside plain, the fidelity switches on the folds
     paper_literal: [experiment=paper_literal]
+    # as shipped, with an exponential moving average of the weights (training/ema.py): the
+    # average is validated, checkpointed and tested
+    ema: [train.ema_decay=0.999]
     # as shipped, each hand turned on its forearm by up to 25 deg per crop
     # (configs/remedy/wrist_bend.yaml: bandai2's hands sit ~21 deg bent, CMU's ~6)
     wrist_bend: [data.augment.wrist_bend_deg=25.0]
