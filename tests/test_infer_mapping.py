@@ -215,6 +215,10 @@ def test_what_cannot_be_read_is_refused_with_the_reason(mocap_root: Path) -> Non
     one_hand = replace(skel, names=[n.replace("RightHand", "RightPaw") for n in skel.names])
     with pytest.raises(MocapError, match="like a right wrist"):
         infer_mapping(one_hand)
+    swapped = {"LeftHand": "RightHand", "RightHand": "LeftHand"}  # hands named for the other side
+    crossed = replace(skel, names=[swapped.get(n, n) for n in skel.names])
+    with pytest.raises(MocapError, match="left and right point opposite ways"):
+        infer_mapping(crossed)
     lying = replace(skel, offsets=skel.offsets @ np.array([[0.0, -1, 0], [1.0, 0, 0], [0, 0, 1.0]]))  # head along +x
     with pytest.raises(MocapError, match="zero pose does not stand"):
         infer_mapping(lying)

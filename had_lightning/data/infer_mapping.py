@@ -325,7 +325,10 @@ def _facing_frame(tree: _Tree, points: dict[str, TargetPoint]) -> tuple[dict[str
     for s in "lr":
         if along(at[f"{s}_ankle"] - at[f"{s}_hip"], -up) < cos:
             raise _Unreadable(f"its zero pose does not stand (the {SIDE_NAMES[s]} leg does not hang down)")
-    left = (at["l_hip"] - at["r_hip"]) + (at["l_shoulder"] - at["r_shoulder"])
+    hips, shoulders = (at[f"l_{j}"] - at[f"r_{j}"] for j in ("hip", "shoulder"))
+    if hips @ shoulders - (hips @ up) * (shoulders @ up) <= 0:
+        raise _Unreadable("its legs' and its arms' left and right point opposite ways in the zero pose")
+    left = hips + shoulders
     left = left - (left @ up) * up
     if np.linalg.norm(left) < 1e-6:
         raise _Unreadable("its left and right joints sit on top of each other in the zero pose")
