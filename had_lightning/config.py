@@ -137,6 +137,11 @@ class EvalConfig:
     # 8 (each ~40 s for the pair on 30 val takes here: ~5 min of a ~31 min fit). Long step-budget
     # fits set their own (the 16k campaign: 32, every 2048 steps).
     every_n_epochs: int = 4
+    # Validate HAN-SP and HAN-AP alone too, beside HAD (val/han_sp/*, val/han_ap/*). Off: a
+    # pair's validation runs HAD's 10 network calls a window instead of 26 (8 more for each
+    # network alone, R = 8), ~60 % less validation time; val_metrics.md at the end scores the
+    # parts either way.
+    val_parts: bool = False
     # Windows per batch in the protocol loop (many windows at once is the fast path).
     batch_windows: int = 64
     # Seed of the sampler's noise, so a checkpoint always gives the same numbers.

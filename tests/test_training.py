@@ -55,7 +55,7 @@ def val_metric(run_dir: Path, key: str) -> list[float]:
 
 @pytest.fixture(scope="module")
 def had_run(prepared_cache, tmp_path_factory) -> Path:
-    return run_fit(tiny(prepared_cache, tmp_path_factory.mktemp("had")))
+    return run_fit(tiny(prepared_cache, tmp_path_factory.mktemp("had"), "eval.val_parts=true"))
 
 
 def test_fit_writes_run_folder_and_logs_every_method(had_run):
@@ -111,7 +111,7 @@ def test_test_command_writes_protocol_metrics(had_run, prepared_cache, tmp_path,
 
 
 def test_same_seed_same_numbers(had_run, prepared_cache, tmp_path):
-    again = run_fit(tiny(prepared_cache, tmp_path / "again"))
+    again = run_fit(tiny(prepared_cache, tmp_path / "again", "eval.val_parts=true"))
     for key in ("val/had/mpjpe", "val/han_ap/jitter", "val/han_sp/mpjre"):
         assert val_metric(again, key) == val_metric(had_run, key)
 
@@ -184,6 +184,8 @@ def test_training_lowers_the_loss_and_moves_the_weights(prepared_cache, tmp_path
     # val MPJPE moved (measured 1.2 % with the interp_mlp TFP, 4 % with time_mlp; exactly 0 at lr 0)
     assert abs(trained[1] - untrained[1]) > 0.005 * untrained[1], (trained, untrained)
     assert val_metric(run, "val/had/mpjpe")[-1] == pytest.approx(trained[1], rel=1e-9)
+    # By default a pair validates as HAD alone (eval.val_parts: its networks alone too).
+    assert set(json.loads((run / "val_history.jsonl").read_text().splitlines()[-1])) == {"epoch", "step", "had"}
 
 
 def _fit_subprocess(overrides: list[str], kill_at_step: int | None = None, threads: int | None = None) -> subprocess.Popen:
@@ -269,7 +271,7 @@ def test_resume_after_kill_mid_training_continues_from_the_saved_step(prepared_c
 
 
 def test_ddp_on_two_cpu_processes_matches_single_process(prepared_cache, tmp_path):
-    args = ["train.max_epochs=1", "data.samples_per_epoch=64", "train.precision=32-true"]
+    args = ["train.max_epochs=1", "data.samples_per_epoch=64", "train.precision=32-true", "eval.val_parts=true"]
     initial = InitialWeights()
     single = run_fit_with(tiny(prepared_cache, tmp_path / "single", "data.batch_size=16", *args), [initial])
     assert initial.largest_change(single) > 1e-5  # it trained: agreeing runs that learnt nothing prove nothing

@@ -89,8 +89,8 @@ def evaluate_sharded(module, name: str, sequences: list, offsets: torch.Tensor, 
 
 
 class ProtocolValidation(L.Callback):
-    """Every ``every_n_epochs`` (and at the last epoch), score HAD and each network alone
-    on the val takes with the protocol loop, and log ``val/<method>/<metric>``.
+    """Every ``every_n_epochs`` (and at the last epoch), score ``methods`` (None: HAD and each
+    network alone) on the val takes with the protocol loop, and log ``val/<method>/<metric>``.
 
     Each validation is one JSON line ``{"epoch", "step", <method>: {metric: value}}`` in
     ``history_file`` (appended; ``resume.trim_history`` keeps it one history on a resume).

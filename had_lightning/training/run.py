@@ -234,10 +234,11 @@ def fit(cfg: ExperimentConfig, callbacks: list[L.Callback] = (), launch: bool = 
     t = cfg.trainer
     history = run_dir / "val_history.jsonl"
     ema = EMA(cfg.train.ema_decay) if cfg.train.ema_decay else None
-    validation = ProtocolValidation(val_sequences, cache.offsets, cfg.data.window, cfg.eval.every_n_epochs,
-                                    cfg.eval.batch_windows, history_file=history, progress=t.enable_progress_bar,
-                                    weights=ema.averaged if ema else None)
     primary = module.method_names()[0]
+    validation = ProtocolValidation(val_sequences, cache.offsets, cfg.data.window, cfg.eval.every_n_epochs,
+                                    cfg.eval.batch_windows, methods=None if cfg.eval.val_parts else [primary],
+                                    history_file=history, progress=t.enable_progress_bar,
+                                    weights=ema.averaged if ema else None)
     curve = TrainingCurve(run_dir / "training_curve.png", history, primary, t.log_every_n_steps)
     best = ModelCheckpoint(dirpath=ckpt_dir, filename="best", monitor=f"val/{primary}/mpjpe", mode="min",
                            save_top_k=1, save_on_train_epoch_end=True, auto_insert_metric_name=False)
