@@ -134,7 +134,8 @@ class EvalConfig:
     # The HAD validation callback's period (and at the last epoch). Validation draws its noise
     # from its own generators, so it never changes what a fit learns; with 4 the default fit
     # (32 epochs) validates 8 times, so training_curve.png is a curve and best.ckpt the best of
-    # 8 (each ~40 s for the pair on 30 val takes here: ~5 min of a ~31 min fit). Long step-budget
+    # 8 (each ~40 s for the pair and its parts on 30 val takes here, ~5 min of a ~31 min fit;
+    # HAD alone, the default: eval.val_parts, makes 10 of those 26 network calls). Long step-budget
     # fits set their own (the 16k campaign: 32, every 2048 steps).
     every_n_epochs: int = 4
     # Validate HAN-SP and HAN-AP alone too, beside HAD (val/han_sp/*, val/han_ap/*). Off: a
