@@ -34,8 +34,9 @@ from __future__ import annotations
 import re
 
 import numpy as np
+import torch
 
-from ..geometry import JOINT_NAMES
+from ..geometry import JOINT_NAMES, rest_positions
 from .mapping import BUNDLED_MAPPINGS, SkeletonMapping, TargetPoint, load_mapping
 from .motion import MocapError, SourceMotion, SourceSkeleton
 
@@ -118,11 +119,11 @@ class _Tree:
     def __init__(self, skeleton: SourceSkeleton) -> None:
         self.names, self.parents = list(skeleton.names), list(skeleton.parents)
         self.read = [read_name(n) for n in self.names]
-        self.positions = np.zeros((len(self.names), 3))
+        offsets = torch.from_numpy(np.asarray(skeleton.offsets, dtype=np.float64))
+        self.positions = rest_positions(offsets, self.parents).numpy()  # (J, 3); only differences are used
         self.depth = [0] * len(self.names)
         for j, p in enumerate(self.parents):
             if p >= 0:
-                self.positions[j] = self.positions[p] + skeleton.offsets[j]
                 self.depth[j] = self.depth[p] + 1
 
     def role(self, j: int) -> str | None:
