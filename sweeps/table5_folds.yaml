@@ -14,7 +14,8 @@
 # Cost here (2 cores, one trial at a time): a HAD trial ~15-25 min, AGRoL ~11, AvatarPoser
 # ~30-45 (its 256 steps of 256 windows): the 24 trials of one recipe are ~8-10 h, so run it in
 # parts (Table 5's headline: --only recipe=shipped --only fold=bandai2_to_cmu, then the other
-# folds), resuming across sessions (a killed trial resumes from its last.ckpt). The HAD and AGRoL cells of the
+# folds), resuming across sessions (a killed trial resumes from its last.ckpt; run with --keep so that
+# each finished trial's records land in results/sweeps/, which a fresh checkout still has). The HAD and AGRoL cells of the
 # cmu_to_bandai2 fold were also trained by hand with the same overrides (runs/remedies,
 # RESULTS.md "Remedies for new motion"), in fit's two processes. A trial trains as the fit
 # command does (fit_in: command: two DDP processes here, 1.2x one process's samples/s); the

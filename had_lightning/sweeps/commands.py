@@ -25,11 +25,12 @@ def _sweep(args: argparse.Namespace) -> int:
         if args.worker:  # one of --workers K's processes: launch() made the study and passes every option
             storage = open_storage(args.storage, heartbeat)
             study = open_study(spec, storage, args.study_name, create=False)
-            work(spec, study, Path(args.root), args.overrides, args.n_trials, heartbeat=has_heartbeat(storage))
+            work(spec, study, Path(args.root), args.overrides, args.n_trials, heartbeat=has_heartbeat(storage),
+                 keep_root=args.keep)
             return 0
         study, state = launch(spec, args.storage, args.workers, args.n_trials, args.overrides, args.study_name,
                               heartbeat, args.root, fail_running_first=args.fail_running,
-                              retry_failed_first=args.retry_failed)
+                              retry_failed_first=args.retry_failed, keep_root=args.keep)
     except (FileNotFoundError, ValueError) as err:  # ConfigError, SpecError and StorageError are ValueErrors
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -76,6 +77,26 @@ def _table(args: argparse.Namespace) -> int:
     if args.out:
         md, csv = table.write(args.out)
         print(f"-> {md}, {csv}")
+    if args.keep:
+        return _keep(args)
+    return 0
+
+
+def _keep(args: argparse.Namespace) -> int:
+    """``table --keep``: the light files of the table's trials into results/sweeps (kept.py)."""
+    from .kept import KEPT_ROOT, keep
+    from .tables import table_records
+
+    if args.name == "table1":
+        print("error: --keep keeps sweep trials (tables 2-5); Table 1's runs are test --out folders",
+              file=sys.stderr)
+        return 2
+    try:
+        kept = keep(table_records(args.name, args.runs or args.study, args.study_name))
+    except FileNotFoundError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(f"kept {len(kept)} trial(s) under {KEPT_ROOT}")
     return 0
 
 
@@ -111,6 +132,8 @@ def _overrides_anywhere(parser: argparse.ArgumentParser) -> None:
 
 
 def register(commands) -> None:
+    from .kept import KEPT_ROOT  # light: paths only
+
     sweep = commands.add_parser("sweep", help="run an Optuna sweep (sweeps/NAME.yaml) over fit/test")
     sweep.add_argument("file", help="sweep file, or the NAME of sweeps/NAME.yaml")
     sweep.add_argument("--storage", help="sqlite:///F.db, journal:F.log or postgresql+psycopg2://USER@HOST:PORT/DB "
@@ -128,6 +151,10 @@ def register(commands) -> None:
     sweep.add_argument("--only", action="append", default=[], metavar="AXIS=CHOICE[,...]",
                        help="run part of a grid sweep (repeatable), e.g. --only fold=locomotion --only seed=0; "
                             "its study is NAME.only-...")
+    sweep.add_argument("--keep", nargs="?", const=str(KEPT_ROOT), metavar="DIR",
+                       help="copy each finished trial's light files (record, metrics, per-take values; no "
+                            "checkpoint) to DIR (default results/sweeps/, committed), where `table` finds them "
+                            "when runs/ is gone")
     sweep.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     sweep.add_argument("overrides", nargs="*", help="extra key=value overrides for every trial")
     sweep.set_defaults(func=_sweep)
@@ -136,11 +163,15 @@ def register(commands) -> None:
     table = commands.add_parser("table", help="a paper table (table1..table5) from a study or run folders")
     table.add_argument("name", choices=["table1", "table2", "table3", "table4", "table5"])
     where = table.add_mutually_exclusive_group()
-    where.add_argument("--study", help="storage URL of the study (default: runs/sweeps/<sweep>/ trial folders)")
+    where.add_argument("--study", help="storage URL of the study (default: the trial folders of runs/sweeps/<sweep>*, "
+                       "then the kept ones of results/sweeps/<sweep>*)")
     where.add_argument("--runs", nargs="+", help="run folders: metrics.json (table1) or trial folders (table2-5)")
     table.add_argument("--study-name", help="the study, when the storage holds several")
     table.add_argument("--split", default="test", help="which split's numbers (default: test)")
     table.add_argument("--out", help="write OUT.md and OUT.csv")
+    table.add_argument("--keep", action="store_true",
+                       help="copy the light files of the table's trials (records, metrics, per-take values) to "
+                            "results/sweeps/, where a later checkout's `table` finds them (runs/ is not committed)")
     table.set_defaults(func=_table)
 
     curve = commands.add_parser("budget", help="the budget curve: test metrics against training steps and minutes")

@@ -44,12 +44,11 @@ import optuna
 from optuna.storages import RDBStorage, RetryHeartbeatStaleTrialCallback
 from optuna.trial import TrialState
 
+from .kept import SWEEP_RUNS
 from .objective import Objective, checkpoint_stamp, resolve
 from .report import Progress, progress, progress_line
-from ..roots import REPO_ROOT
 from .spec import Direction, PrunerKind, SamplerKind, SweepKind, SweepSpec
 
-SWEEP_RUNS = REPO_ROOT / "runs" / "sweeps"
 #: Seconds between heartbeats of a running trial; a trial is stale after 2 of them.
 #: Long enough that a busy 2-core machine never misses one, short next to a training trial.
 DEFAULT_HEARTBEAT = 30
@@ -196,11 +195,12 @@ def _create_study(spec: SweepSpec, storage, name: str, extra: list[str]) -> optu
 
 
 def work(spec: SweepSpec, study: optuna.Study, root: Path, extra: list[str] = (), n_trials: int | None = None,
-         poll: float = 1.0, heartbeat: bool = True) -> Progress:
+         poll: float = 1.0, heartbeat: bool = True, keep_root: Path | None = None) -> Progress:
     """The worker loop: run the study's trials until it needs none (see the module docstring).
     ``heartbeat``: the storage keeps one (:func:`has_heartbeat`), so a dead worker's trial
-    can be told from a live one's. After each trial it prints the study's progress line."""
-    objective = Objective(spec, root, extra)
+    can be told from a live one's. After each trial it prints the study's progress line.
+    ``keep_root``: each finished trial's light files are copied there (``sweep --keep``)."""
+    objective = Objective(spec, root, extra, keep_root)
     while True:
         if heartbeat:
             optuna.storages.fail_stale_trials(study)
@@ -258,8 +258,9 @@ def retry_failed(study: optuna.Study, storage: optuna.storages.BaseStorage) -> l
 def launch(spec: SweepSpec, storage_url: str | None = None, workers: int = 1, n_trials: int | None = None,
            extra: list[str] = (), study_name: str | None = None, heartbeat: int = DEFAULT_HEARTBEAT,
            root: str | Path | None = None, fail_running_first: bool = False,
-           retry_failed_first: bool = False) -> tuple[optuna.Study, Progress]:
-    """Create (or load) the study and run it on ``workers`` processes; returns it and its progress."""
+           retry_failed_first: bool = False, keep_root: str | Path | None = None) -> tuple[optuna.Study, Progress]:
+    """Create (or load) the study and run it on ``workers`` processes; returns it and its
+    progress. ``keep_root``: where each finished trial's light files go (kept.py)."""
     url = storage_url or default_storage(study_name or spec.name)
     storage = open_storage(url, heartbeat)
     study = open_study(spec, storage, study_name, extra)
@@ -272,32 +273,35 @@ def launch(spec: SweepSpec, storage_url: str | None = None, workers: int = 1, n_
         print(f"failed trials queued again: {queued}")
     heartbeat_on = has_heartbeat(storage)
     if workers <= 1:
-        return study, work(spec, study, root, extra, n_trials, heartbeat=heartbeat_on)
+        return study, work(spec, study, root, extra, n_trials, heartbeat=heartbeat_on, keep_root=keep_root)
     # K workers share this machine's cores: without a limit each would start one thread per
     # core and they would spin against each other (torch/OpenMP), many times slower.
     threads = str(max(1, (os.cpu_count() or 1) // workers))
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     env.setdefault("OMP_NUM_THREADS", threads)
     # Same working folder as this process: relative paths in overrides mean the same there.
-    procs = [subprocess.Popen(worker_command(spec, url, study.study_name, extra, n_trials, heartbeat, root), env=env)
+    procs = [subprocess.Popen(worker_command(spec, url, study.study_name, extra, n_trials, heartbeat, root,
+                                             keep_root), env=env)
              for _ in range(workers)]
     for proc in procs:
         proc.wait()
     state = progress(study, spec, n_trials)
     if state.left and heartbeat_on:
         # Every worker is gone (killed?) with trials unfinished: finish them here.
-        state = work(spec, study, root, extra, n_trials, heartbeat=heartbeat_on)
+        state = work(spec, study, root, extra, n_trials, heartbeat=heartbeat_on, keep_root=keep_root)
     return study, state
 
 
 def worker_command(spec: SweepSpec, url: str, study_name: str, extra: list[str], n_trials: int | None,
-                   heartbeat: int, root: Path) -> list[str]:
+                   heartbeat: int, root: Path, keep_root: str | Path | None = None) -> list[str]:
     cmd = [sys.executable, "-m", "had_lightning", "sweep", spec.source, "--storage", url, "--study-name",
            study_name, "--heartbeat", str(heartbeat), "--root", str(Path(root).resolve()), "--worker"]
     for item in spec.only:  # the worker narrows the file's grid as this process did
         cmd += ["--only", item]
     if n_trials is not None:
         cmd += ["--n-trials", str(n_trials)]
+    if keep_root is not None:
+        cmd += ["--keep", str(Path(keep_root).resolve())]
     return cmd + list(extra)
 
 

@@ -35,6 +35,7 @@ from typing import Any
 
 import optuna
 
+from .kept import keep
 from .report import metric_attrs
 from .spec import SEED_PARAM, Distribution, FitIn, SamplerKind, SweepKind, SweepSpec, run_slug
 
@@ -109,10 +110,12 @@ def grid_twin(trial: optuna.Trial) -> int | None:
 class Objective:
     """``objective(trial) -> float`` for ``study.optimize``."""
 
-    def __init__(self, spec: SweepSpec, root: str | Path, extra_overrides: list[str] = ()) -> None:
+    def __init__(self, spec: SweepSpec, root: str | Path, extra_overrides: list[str] = (),
+                 keep_root: str | Path | None = None) -> None:
         self.spec = spec
         self.root = Path(root)
         self.extra = list(extra_overrides)
+        self.keep_root = Path(keep_root) if keep_root is not None else None  # sweep --keep (kept.py)
 
     def __call__(self, trial: optuna.Trial) -> float:
         spec = self.spec
@@ -133,6 +136,8 @@ class Objective:
             # Pruning watches the first seed's validations only (later seeds would restart the curve).
             record = self.run(trial if i == 0 else None, row, seed, params, run_overrides, folder)
             records.append(record)
+            if self.keep_root is not None:  # committed beside the tables: survives the end of runs/
+                keep([record.to_dict()], self.keep_root)
             trial.set_user_attr("records", [r.to_dict() for r in records])
             for key, value in metric_attrs([r.to_dict() for r in records]).items():
                 trial.set_user_attr(key, value)

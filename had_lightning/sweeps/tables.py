@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from ..evaluation.per_source import load_per_take
+from .kept import KEPT_ROOT, SWEEP_RUNS
 from . import paper
 from ..roots import REPO_ROOT, RESOURCE_ROOT
 
@@ -30,12 +31,12 @@ TABLE_SWEEPS = {"table2": ["table2_components"], "table3": ["table3_phases"],
                 "table4": ["table4_pmr_steps", "table4_r1000"], "table5": ["table5_folds"]}
 
 
-def sweep_folders(name: str) -> list[Path]:
-    """The run folders of table ``name``'s sweeps under runs/sweeps, each sweep's parts run
-    with ``sweep --only`` (``SWEEP.only-...``) included."""
-    root = REPO_ROOT / "runs" / "sweeps"
-    return [f for sweep in TABLE_SWEEPS[name] for f in [root / sweep, *sorted(root.glob(f"{sweep}.only-*"))]
-            if f.is_dir()]
+def sweep_folders(name: str, roots: Iterable[Path] = (SWEEP_RUNS,)) -> list[Path]:
+    """The run folders of table ``name``'s sweeps under each of ``roots`` (runs/sweeps; the
+    kept trials of results/sweeps too, where a table is built), each sweep's parts run with
+    ``sweep --only`` (``SWEEP.only-...``) included. The first root's come first."""
+    return [f for root in roots for sweep in TABLE_SWEEPS[name]
+            for f in [root / sweep, *sorted(root.glob(f"{sweep}.only-*"))] if f.is_dir()]
 
 
 # ---- records ---------------------------------------------------------------------------
@@ -57,6 +58,7 @@ def load_records(source: str | Path, study_name: str | None = None) -> list[dict
     latest: dict[tuple, tuple[float, dict]] = {}
     for path in folder.rglob("trial.json"):
         r = json.loads(path.read_text())
+        r["folder"] = str(path.parent)  # where it lies now (a kept copy's per-take files are beside it)
         key = _record_key(r)
         if key not in latest or path.stat().st_mtime > latest[key][0]:
             latest[key] = (path.stat().st_mtime, r)
@@ -390,7 +392,9 @@ def written_csv(name: str, source: str | Path, split: str = "test") -> Path | No
         return path if split == "test" or path.stem.endswith(f"_{split}") else path.with_name(f"{stem}_{split}.csv")
     if not path.is_dir() or not (path / f"{name}.csv").exists():
         return None
-    if next(path.rglob("trial.json"), None) is not None or (path / "metrics.json").exists():
+    kept = KEPT_ROOT.resolve()  # results/ holds the written tables and, under sweeps/, kept trials
+    if (path / "metrics.json").exists() or \
+            any(kept not in p.resolve().parents for p in path.rglob("trial.json")):
         return None  # records to build from
     return path / (f"{name}.csv" if split == "test" else f"{name}_{split}.csv")
 
@@ -439,11 +443,27 @@ def default_source(name: str) -> str | None:
     return str(own[0]) if len(own) == 1 else (None if own else str(RESULTS_DIR))
 
 
+def table_records(name: str, source: str | Path | Iterable[str | Path] | None = None,
+                  study_name: str | None = None) -> list[dict]:
+    """The trial records Table ``name`` (2-5) is built from: a study's, a folder's, or several
+    sources' (default: ``runs/sweeps/<sweep>*`` then the kept ``results/sweeps/<sweep>*``).
+    A trial in several (its study and its folder; its run folder and its kept copy) counts
+    once, as the first source has it."""
+    if name not in BUILDERS:
+        raise ValueError(f"no table {name!r} (tables: table1, {', '.join(BUILDERS)})")
+    if source is None:
+        source = sweep_folders(name, (SWEEP_RUNS, KEPT_ROOT)) or [SWEEP_RUNS / TABLE_SWEEPS[name][0]]
+    if isinstance(source, (str, Path)):
+        return load_records(source, study_name)
+    unique = {_record_key(r): r for s in reversed(list(source)) for r in load_records(s, study_name)}
+    return sorted(unique.values(), key=lambda r: (r["row"], r["seed"]))
+
+
 def build(name: str, source: str | Path | Iterable[str | Path] | None = None, split: str = "test",
           study_name: str | None = None) -> PaperTable:
     """``table1`` from run folders (default: ``runs/*/`` with a metrics.json, else
-    ``pretrained/*/``); ``table2``..``table5`` from a study or a folder of trials (default:
-    ``runs/sweeps/<sweep>/``); any of them from a written table (:func:`written_csv`)."""
+    ``pretrained/*/``); ``table2``..``table5`` from their records (:func:`table_records`);
+    any of them from a written table (:func:`written_csv`)."""
     if isinstance(source, (str, Path)) and not str(source).startswith(("sqlite:", "postgresql", "journal:")):
         written = written_csv(name, source, split)
         if written is not None:
@@ -454,15 +474,4 @@ def build(name: str, source: str | Path | Iterable[str | Path] | None = None, sp
                      shipped_on_default_data()
         runs = [source] if isinstance(source, (str, Path)) else list(source)
         return table1(runs)
-    if name not in BUILDERS:
-        raise ValueError(f"no table {name!r} (tables: table1, {', '.join(BUILDERS)})")
-    if source is None:
-        source = sweep_folders(name) or [REPO_ROOT / "runs" / "sweeps" / TABLE_SWEEPS[name][0]]
-    if not isinstance(source, (str, Path)):
-        # A trial is in its study and in its folder: given both (a glob of runs/sweeps/NAME*
-        # catches NAME.db too), each (row, seed) counts once.
-        unique = {_record_key(r): r for s in reversed(list(source)) for r in load_records(s, study_name)}
-        records = sorted(unique.values(), key=lambda r: (r["row"], r["seed"]))
-    else:
-        records = load_records(source, study_name)
-    return BUILDERS[name](records, split)
+    return BUILDERS[name](table_records(name, source, study_name), split)
