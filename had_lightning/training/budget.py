@@ -69,7 +69,7 @@ class BudgetCheckpoints(L.Callback):
     def _keep(self, trainer: L.Trainer) -> None:
         self._pending = False
         step = trainer.global_step
-        trainer.save_checkpoint(str(self.run_dir / "checkpoints" / budget_checkpoint_name(step)))
+        trainer.save_checkpoint(str(self.run_dir / "checkpoints" / budget_checkpoint_name(step)), weights_only=False)
         self._log(trainer, step)
 
     def _log(self, trainer: L.Trainer, step: int) -> None:

@@ -62,7 +62,7 @@ class ResumeCheckpoint(Checkpoint):
         for logger in trainer.loggers:
             logger.save()  # the log rows up to this step are on disk before the checkpoint is
         tmp = self.path.with_name(self.path.name + ".tmp")
-        trainer.save_checkpoint(str(tmp))
+        trainer.save_checkpoint(str(tmp), weights_only=False)  # all of it (said, so Lightning does not log it)
         if trainer.is_global_zero:
             os.replace(tmp, self.path)
         trainer.strategy.barrier()
