@@ -86,6 +86,10 @@ CONVENTIONS = {
                "DEF-spine.002", "DEF-spine.003", "DEF-spine.004", "DEF-spine.005", "DEF-spine.006", "DEF-shoulder.L",
                "DEF-upper_arm.L", "DEF-forearm.L", "DEF-hand.L", "DEF-palm.02.L", "DEF-f_index.01.L",
                "DEF-thumb.01.L"],
+    # SMPL's own names, as AMASS-to-BVH converters write them: L_Shoulder is the upper arm,
+    # L_Collar the clavicle, L_Hip the thigh, L_Foot the toes, L_Hand after the wrist
+    "smpl": ["Pelvis", "L_HipJoint", "L_Hip", "L_Knee", "L_Ankle", "L_Foot", "Spine1", "Spine2", "Spine3", "Neck",
+             "Neck1", "Head", "L_Collar", "L_Shoulder", "L_Elbow", "L_Wrist", "L_Hand", "L_Index1", "L_Thumb1"],
 }
 
 
@@ -93,6 +97,7 @@ def _right(name: str, convention: str) -> str:
     """The right side's name of a left joint in a convention."""
     swaps = [("Left", "Right"), ("_L_", "_R_"), (" L ", " R "), (r"\.L", ".R"), ("_l$", "_r")]
     swaps += [("^L(?=[A-Z])", "R")] if convention in ("optitrack", "mb") else []
+    swaps += [("^L_", "R_")] if convention == "smpl" else []
     for left, right in swaps:
         if re.search(left, name):
             return re.sub(left, right, name, count=1)
