@@ -121,3 +121,16 @@ def test_sweep_keep_copies_each_trial_as_it_finishes_and_passes_the_root_to_its_
     cmd = worker_command(spec, "sqlite:///s.db", "table5_folds", [], None, 30, runs, tmp_path / "kept")
     assert cmd[cmd.index("--keep") + 1] == str((tmp_path / "kept").resolve())
     assert "--keep" not in worker_command(spec, "sqlite:///s.db", "table5_folds", [], None, 30, runs)
+
+
+def test_table_with_no_source_reads_runs_then_the_kept_trials(sweep_runs, tmp_path, monkeypatch):
+    """``table table5`` in a fresh checkout: runs/sweeps empty, the kept trials committed."""
+    kept_root = tmp_path / "results" / "sweeps"
+    kept.keep(tables.table_records("table5", sweep_runs), root=kept_root)
+    expected = tables.build("table5", sweep_runs).to_csv()
+    monkeypatch.setattr(tables, "KEPT_ROOT", kept_root)
+    monkeypatch.setattr(tables, "SWEEP_RUNS", tmp_path / "fresh" / "runs" / "sweeps")  # nothing there
+    assert tables.build("table5").to_csv() == expected
+    assert tables.default_source("table5") == str(tables.RESULTS_DIR)  # the notebook shows the committed table
+    monkeypatch.setattr(tables, "SWEEP_RUNS", sweep_runs.parent)  # and with the runs still there: once each
+    assert len(tables.table_records("table5")) == 8 and tables.build("table5").to_csv() == expected

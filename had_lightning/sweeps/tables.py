@@ -31,11 +31,11 @@ TABLE_SWEEPS = {"table2": ["table2_components"], "table3": ["table3_phases"],
                 "table4": ["table4_pmr_steps", "table4_r1000"], "table5": ["table5_folds"]}
 
 
-def sweep_folders(name: str, roots: Iterable[Path] = (SWEEP_RUNS,)) -> list[Path]:
+def sweep_folders(name: str, roots: Iterable[Path] | None = None) -> list[Path]:
     """The run folders of table ``name``'s sweeps under each of ``roots`` (runs/sweeps; the
     kept trials of results/sweeps too, where a table is built), each sweep's parts run with
     ``sweep --only`` (``SWEEP.only-...``) included. The first root's come first."""
-    return [f for root in roots for sweep in TABLE_SWEEPS[name]
+    return [f for root in (roots or (SWEEP_RUNS,)) for sweep in TABLE_SWEEPS[name]
             for f in [root / sweep, *sorted(root.glob(f"{sweep}.only-*"))] if f.is_dir()]
 
 
