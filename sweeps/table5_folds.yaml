@@ -2,7 +2,8 @@
 # three folds, plain, with the training-crop augmentation (configs/augment/full.yaml), with
 # the wrists' FK loss term (configs/remedy/hands.yaml), as each method ships, and as it ships
 # seeing the trackers on the floor (configs/remedy/floor.yaml), with its hands turned on
-# the forearm (configs/remedy/wrist_bend.yaml) or with an average of its weights (train.ema_decay):
+# the forearm (configs/remedy/wrist_bend.yaml), with an average of its weights (train.ema_decay) or
+# with dropout (han.dropout, agrol.dropout):
 #   bandai2_to_cmu  train on bandai2 (3.5 h; walks, runs, turns, waves, raised hands), test on
 #                   the 8 CMU test takes (another studio, other motion)
 #   cmu_to_bandai2  train on CMU (24 min), test on bandai2's 286 test clips
@@ -62,3 +63,6 @@ space:
     # as shipped, each hand turned on its forearm by up to 25 deg per crop
     # (configs/remedy/wrist_bend.yaml: bandai2's hands sit ~21 deg bent, CMU's ~6)
     wrist_bend: [data.augment.wrist_bend_deg=25.0]
+    # as shipped, with dropout 0.1 on every block's branches (docs/training.md "Dropout and
+    # weight decay"; AvatarPoser's transformer has its own 0.1 already)
+    dropout: [han.dropout=0.1, agrol.dropout=0.1]

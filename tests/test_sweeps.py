@@ -486,15 +486,17 @@ def test_a_trial_can_train_as_the_fit_command_in_its_own_processes(small_cache, 
 
 
 def test_table5_folds_hold_out_a_dataset_or_whole_performers():
-    """sweeps/table5_folds.yaml (issue 22 §1): four methods, three folds, eight recipes, >= 2
+    """sweeps/table5_folds.yaml (issue 22 §1): four methods, three folds, nine recipes, >= 2
     seeds, the same training samples for every method; and no fold trains on what it tests."""
     spec = load_spec("table5_folds")
     assert set(spec.space["method"]) == set(tables.TABLE5_METHODS) and len(spec.seeds) >= 2
     assert set(spec.space["fold"]) == {"bandai2_to_cmu", "cmu_to_bandai2", "cmu_subjects"}
     assert set(spec.space["recipe"]) == {"plain", "augmented", "hands", "shipped", "floor", "paper_literal",
-                                         "wrist_bend", "ema"}
+                                         "wrist_bend", "ema", "dropout"}
     ema = load_config([], [*spec.overrides, *spec.space["recipe"]["ema"]])
     assert ema.train.ema_decay == 0.999 and ema.train.position_loss == load_config([], []).train.position_loss
+    dropped = load_config([], [*spec.overrides, *spec.space["recipe"]["dropout"]])
+    assert dropped.han.dropout == dropped.agrol.dropout == 0.1 and dropped.avatarposer == load_config([], []).avatarposer
     literal = load_config([], [*spec.overrides, *spec.space["method"]["had"], *spec.space["recipe"]["paper_literal"]])
     assert literal.han == load_config([], ["experiment=paper_literal"]).han and literal.method.value == "had"
     assert literal.train.max_epochs == 16  # the sweep's budget, not the experiment's

@@ -28,6 +28,8 @@ class AGRoLConfig:
     time_mlp: bool = False
     # Where the trackers' positions are seen from (input_frame.py); AGRoL's own: the room.
     input_frame: InputFrame = InputFrame.world
+    # Dropout on every block's two branches (blocks.BasicBlock); AGRoL has none (0). Issue 22 §3.
+    dropout: float = 0.0
 
 
 class AGRoL(nn.Module):
@@ -42,7 +44,8 @@ class AGRoL(nn.Module):
         self.sparse_in = nn.Linear(cfg.sparse_dim, d)
         # The first block maps the concatenation 2D -> D.
         self.blocks = nn.ModuleList(
-            BasicBlock(d, cfg.frames, in_dim=2 * d if i == 0 else d, emb_dim=d) for i in range(cfg.num_blocks)
+            BasicBlock(d, cfg.frames, in_dim=2 * d if i == 0 else d, emb_dim=d, dropout=cfg.dropout)
+            for i in range(cfg.num_blocks)
         )
         self.out = nn.Linear(d, cfg.motion_dim)
 
@@ -63,7 +66,7 @@ class AGRoLMLP(nn.Module):
         self.config = cfg
         d = cfg.latent_dim
         self.sparse_in = nn.Linear(cfg.sparse_dim, d)
-        self.blocks = nn.ModuleList(BasicBlock(d, cfg.frames) for _ in range(cfg.num_blocks))
+        self.blocks = nn.ModuleList(BasicBlock(d, cfg.frames, dropout=cfg.dropout) for _ in range(cfg.num_blocks))
         self.out = nn.Linear(d, cfg.motion_dim)
 
     def forward(self, cond: Tensor) -> Tensor:

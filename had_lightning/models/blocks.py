@@ -55,10 +55,16 @@ class BasicBlock(nn.Module):
 
     ``in_dim`` different from ``dim`` adds the input projection (AGRoL's first block,
     2D -> D). ``emb_dim=None`` builds the block without the embedding (AGRoL-MLP).
+    ``dropout`` p > 0 drops each branch's output before it is added (not in AGRoL or HAD:
+    issue 22 §3's regulariser for new motion); it has no parameters, so a checkpoint loads
+    into the block with or without it.
     """
 
-    def __init__(self, dim: int, frames: int, in_dim: int | None = None, emb_dim: int | None = None):
+    def __init__(self, dim: int, frames: int, in_dim: int | None = None, emb_dim: int | None = None,
+                 dropout: float = 0.0):
         super().__init__()
+        if not 0.0 <= dropout < 1.0:
+            raise ValueError(f"dropout must lie in [0, 1), got {dropout}")
         self.frames = frames
         in_dim = dim if in_dim is None else in_dim
         self.in_proj = nn.Linear(in_dim, dim) if in_dim != dim else nn.Identity()
@@ -68,6 +74,7 @@ class BasicBlock(nn.Module):
         self.norm_feat = nn.LayerNorm(dim)
         self.mix_feat = nn.Linear(dim, dim)
         self.act = nn.SiLU()
+        self.drop = nn.Dropout(dropout) if dropout > 0 else nn.Identity()
 
     def forward(self, x: Tensor, emb: Tensor | None = None) -> Tensor:
         if x.shape[-2] != self.frames:
@@ -77,8 +84,8 @@ class BasicBlock(nn.Module):
         x = self.in_proj(x)  # (B, N, D)
         if self.emb_proj is not None:
             x = x + self.emb_proj(emb)[:, None, :]  # (B, 1, D) over all frames
-        x = x + self.act(self._mix_time(self.norm_time(x)))
-        x = x + self.act(self.mix_feat(self.norm_feat(x)))
+        x = x + self.drop(self.act(self._mix_time(self.norm_time(x))))
+        x = x + self.drop(self.act(self.mix_feat(self.norm_feat(x))))
         return x
 
     def _mix_time(self, h: Tensor) -> Tensor:

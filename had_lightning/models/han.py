@@ -156,6 +156,9 @@ class HANConfig:
     tfp_upsample: TFPUpsample = TFPUpsample.interp_mlp
     # Sinusoid only, like AGRoL (see blocks.TimestepEmbedder); True adds MDM's MLP.
     time_mlp: bool = False
+    # Dropout on the two branches of every block of LSM, IFE, TFP and HMR (blocks.BasicBlock).
+    # Not in the paper (0: none); issue 22 §3's regulariser for new motion.
+    dropout: float = 0.0
 
 
 def table2_variants() -> dict[str, dict]:
@@ -191,7 +194,7 @@ class LatentSpaceMapping(nn.Module):
         self.input_frame = InputFrame(cfg.input_frame)
         self.motion_in = nn.Linear(cfg.motion_dim, d)
         self.sparse_in = nn.Linear(cfg.sparse_dim, d)
-        self.block = BasicBlock(d, cfg.frames, in_dim=2 * d, emb_dim=d)
+        self.block = BasicBlock(d, cfg.frames, in_dim=2 * d, emb_dim=d, dropout=cfg.dropout)
 
     def forward(self, x_t: Tensor, cond: Tensor, emb: Tensor) -> Tensor:
         cond = network_input(cond, self.input_frame)  # input_frame.py: c as this network sees it
@@ -209,7 +212,8 @@ class IterativeFeatureEnhancement(nn.Module):
     def __init__(self, cfg: HANConfig):
         super().__init__()
         d = cfg.latent_dim
-        self.blocks = nn.ModuleList(BasicBlock(d, cfg.frames, emb_dim=d) for _ in range(cfg.ife_blocks))
+        self.blocks = nn.ModuleList(BasicBlock(d, cfg.frames, emb_dim=d, dropout=cfg.dropout)
+                                    for _ in range(cfg.ife_blocks))
 
     def forward(self, f: Tensor, emb: Tensor) -> Tensor:
         for block in self.blocks:
@@ -234,7 +238,7 @@ class TemporalFeaturePyramid(nn.Module):
         self.scales = tuple(cfg.tfp_scales)
         self.mode = TFPUpsample(cfg.tfp_upsample)
         lengths = [math.ceil(n / s) for s in self.scales]
-        self.blocks = nn.ModuleList(BasicBlock(d, m, emb_dim=d) for m in lengths)
+        self.blocks = nn.ModuleList(BasicBlock(d, m, emb_dim=d, dropout=cfg.dropout) for m in lengths)
         if self.mode is TFPUpsample.time_mlp:
             layers = [(m, n, n) for m in lengths]  # over time
         else:
@@ -320,7 +324,7 @@ class PartEncoder(nn.Module):
         super().__init__()
         h = cfg.hmr_dim
         self.inp = nn.Linear(in_dim, h)
-        self.block = BasicBlock(h, cfg.frames, emb_dim=cfg.latent_dim)
+        self.block = BasicBlock(h, cfg.frames, emb_dim=cfg.latent_dim, dropout=cfg.dropout)
         self.out = nn.Linear(h, h)
 
     def forward(self, x: Tensor, emb: Tensor) -> Tensor:
