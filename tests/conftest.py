@@ -107,6 +107,25 @@ def prepared_cache(request: pytest.FixtureRequest, tmp_path_factory: pytest.Temp
         print(f"\nwarning: {message}", file=sys.stderr)
 
 
+@pytest.fixture(scope="module")
+def motion_cache(prepared_cache: Path):
+    """The prepared bundled cache, opened (``MotionCache``)."""
+    from had_lightning.data.dataset import MotionCache
+
+    return MotionCache(prepared_cache)
+
+
+@pytest.fixture(scope="module")
+def crop_batch(motion_cache) -> dict:
+    """Four 12-frame training crops of the bundled cache (seed 0), collated: a real batch."""
+    from torch.utils.data import default_collate
+
+    from had_lightning.data.dataset import CropDataset
+
+    crops = CropDataset(motion_cache.split_features("train"), 12, 4, seed=0)
+    return default_collate([crops[i] for i in range(4)])
+
+
 def _cache_root(config: pytest.Config, tmp_path_factory: pytest.TempPathFactory) -> Path | None:
     """``had_bundled_cache`` beside pytest's numbered session folders (which pytest prunes, not it)."""
     if config.getoption("basetemp", None):

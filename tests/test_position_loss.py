@@ -12,10 +12,8 @@ from __future__ import annotations
 
 import pytest
 import torch
-from torch.utils.data import default_collate
 
 from had_lightning.config import load_config, to_container
-from had_lightning.data.dataset import CropDataset, MotionCache
 from had_lightning.evaluation.loop import head_aligned_positions
 from had_lightning.geometry import Joint, matrix_to_rot6d, rot6d_to_matrix
 from had_lightning.metrics import functional as F
@@ -25,17 +23,6 @@ TINY = ["han.latent_dim=16", "han.ife_blocks=1", "han.hmr_dim=8", "data.window=1
         "agrol.latent_dim=16", "agrol.num_blocks=1"]
 ON = ["configs/remedy/positions.yaml"]
 OFF = "train.position_loss.hand_weight=0"  # the default has the wrists' term
-
-
-@pytest.fixture(scope="module")
-def cache(prepared_cache) -> MotionCache:
-    return MotionCache(prepared_cache)
-
-
-@pytest.fixture(scope="module")
-def batch(cache) -> dict[str, torch.Tensor]:
-    crops = CropDataset(cache.split_features("train"), 12, 4, seed=0)
-    return default_collate([crops[i] for i in range(4)])
 
 
 def _module(cache, *overrides: str, files: list[str] = ()) -> MotionModule:
@@ -71,16 +58,16 @@ def test_the_default_is_the_wrists_term_and_the_papers_reading_has_none():
     assert (cfg.train.position_loss.weight, cfg.train.position_loss.hand_weight) == (10.0, 10.0)
 
 
-def test_the_terms_are_the_protocols_head_aligned_errors_of_the_pose(cache, batch):
-    module = _module(cache, files=ON)
-    truth = module._position_terms("net", batch["motion"], batch)
+def test_the_terms_are_the_protocols_head_aligned_errors_of_the_pose(motion_cache, crop_batch):
+    module = _module(motion_cache, files=ON)
+    truth = module._position_terms("net", crop_batch["motion"], crop_batch)
     assert float(truth["net/position"]) < 1e-4 and float(truth["net/hand"]) < 1e-4  # the crop's own pose
-    bent = _bent_elbows(batch["motion"])
-    terms = module._position_terms("net", bent, batch)
+    bent = _bent_elbows(crop_batch["motion"])
+    terms = module._position_terms("net", bent, crop_batch)
     # What evaluation computes for that pose: FK through the canonical skeleton, head on the tracked head.
-    pred = head_aligned_positions(bent.unflatten(-1, (22, 6)).double(), cache.offsets,
-                                  batch["positions"][..., Joint.head, :].double())
-    gt = batch["positions"].double()
+    pred = head_aligned_positions(bent.unflatten(-1, (22, 6)).double(), motion_cache.offsets,
+                                  crop_batch["positions"][..., Joint.head, :].double())
+    gt = crop_batch["positions"].double()
     hand_cm = float(F.hand_pe(pred, gt).mean())
     assert hand_cm > 10  # 40 degrees at both elbows moves the wrists by a forearm's chord
     assert float(terms["net/hand"]) == pytest.approx(10.0 * hand_cm / 100, rel=1e-4)
@@ -91,11 +78,11 @@ def test_the_terms_are_the_protocols_head_aligned_errors_of_the_pose(cache, batc
 
 @pytest.mark.parametrize("method, names", [("had", ("han_sp", "han_ap")), ("agrol", ("agrol",)),
                                            ("agrol_mlp", ("agrol_mlp",))])
-def test_every_network_of_the_method_gets_both_terms(cache, batch, method, names):
-    off = _module(cache, f"method={method}", OFF)
-    on = _module(cache, f"method={method}", files=ON)
-    losses_off = off._diffusion_losses(batch) if off.is_diffusion else off._regression_losses(batch)
-    losses_on = on._diffusion_losses(batch) if on.is_diffusion else on._regression_losses(batch)
+def test_every_network_of_the_method_gets_both_terms(motion_cache, crop_batch, method, names):
+    off = _module(motion_cache, f"method={method}", OFF)
+    on = _module(motion_cache, f"method={method}", files=ON)
+    losses_off = off._diffusion_losses(crop_batch) if off.is_diffusion else off._regression_losses(crop_batch)
+    losses_on = on._diffusion_losses(crop_batch) if on.is_diffusion else on._regression_losses(crop_batch)
     assert not any(k.endswith(("/position", "/hand")) for k in losses_off)
     added = {k for k in losses_on if k not in losses_off}
     assert added == {f"{n}/{t}" for n in names for t in ("position", "hand")}
@@ -104,21 +91,21 @@ def test_every_network_of_the_method_gets_both_terms(cache, batch, method, names
     assert all(float(losses_on[k].detach()) > 0 for k in added)
 
 
-def test_the_terms_change_the_update(cache, batch):
+def test_the_terms_change_the_update(motion_cache, crop_batch):
     grads = {}
     for name, (files, overrides) in {"off": ([], [OFF]), "on": (ON, [])}.items():
-        module = _module(cache, *overrides, files=files)
-        total = torch.stack(list(module._diffusion_losses(batch).values())).sum()
+        module = _module(motion_cache, *overrides, files=files)
+        total = torch.stack(list(module._diffusion_losses(crop_batch).values())).sum()
         total.backward()
         grads[name] = torch.cat([p.grad.flatten() for p in module.networks["han_ap"].parameters() if p.grad is not None])
     assert not torch.allclose(grads["on"], grads["off"])
     assert float((grads["on"] - grads["off"]).norm()) > 1e-3 * float(grads["off"].norm())
 
 
-def test_compiled_terms_equal_the_eager_ones(cache, batch):
+def test_compiled_terms_equal_the_eager_ones(motion_cache, crop_batch):
     """With ``train.compile`` (the default) the FK runs compiled beside the networks: same values."""
-    bent = _bent_elbows(batch["motion"])
-    eager = _module(cache, files=ON)._position_terms("net", bent, batch)
-    compiled = _module(cache, "train.compile=true", files=ON)._position_terms("net", bent, batch)
+    bent = _bent_elbows(crop_batch["motion"])
+    eager = _module(motion_cache, files=ON)._position_terms("net", bent, crop_batch)
+    compiled = _module(motion_cache, "train.compile=true", files=ON)._position_terms("net", bent, crop_batch)
     for key in eager:
         assert float(compiled[key]) == pytest.approx(float(eager[key]), rel=1e-5)

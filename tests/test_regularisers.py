@@ -13,26 +13,13 @@ from __future__ import annotations
 import pytest
 import torch
 from torch import nn
-from torch.utils.data import default_collate
 
 from had_lightning.config import load_config, to_container
-from had_lightning.data.dataset import CropDataset, MotionCache
 from had_lightning.models.blocks import BasicBlock
 from had_lightning.training.module import MotionModule
 
 TINY = ["han.latent_dim=16", "han.ife_blocks=1", "han.hmr_dim=8", "data.window=12", "train.compile=false",
         "agrol.latent_dim=16", "agrol.num_blocks=2"]
-
-
-@pytest.fixture(scope="module")
-def cache(prepared_cache) -> MotionCache:
-    return MotionCache(prepared_cache)
-
-
-@pytest.fixture(scope="module")
-def batch(cache) -> dict[str, torch.Tensor]:
-    crops = CropDataset(cache.split_features("train"), 12, 4, seed=0)
-    return default_collate([crops[i] for i in range(4)])
 
 
 def _module(cache, *overrides: str) -> MotionModule:
@@ -64,9 +51,9 @@ def test_a_block_drops_in_training_only_and_loads_the_same_weights():
     ("agrol", ("agrol",), "agrol.dropout"),
     ("agrol_mlp", ("agrol_mlp",), "agrol.dropout"),
 ])
-def test_every_block_of_the_method_gets_the_dropout_and_it_changes_the_loss(cache, batch, method, networks, key):
-    off = _module(cache, f"method={method}")
-    on = _module(cache, f"method={method}", f"{key}=0.3")
+def test_every_block_of_the_method_gets_the_dropout_and_it_changes_the_loss(motion_cache, crop_batch, method, networks, key):
+    off = _module(motion_cache, f"method={method}")
+    on = _module(motion_cache, f"method={method}", f"{key}=0.3")
     for name in networks:
         blocks = [m for m in on.networks[name].modules() if isinstance(m, BasicBlock)]
         assert blocks and all(isinstance(b.drop, nn.Dropout) and b.drop.p == 0.3 for b in blocks)
@@ -74,9 +61,9 @@ def test_every_block_of_the_method_gets_the_dropout_and_it_changes_the_loss(cach
         torch.testing.assert_close(on.networks[name].state_dict(), off.networks[name].state_dict())
     on.train(), off.train()
     torch.manual_seed(2)
-    loss_off = float(off.training_step(batch, 0))
+    loss_off = float(off.training_step(crop_batch, 0))
     torch.manual_seed(2)
-    loss_on = float(on.training_step(batch, 0))
+    loss_on = float(on.training_step(crop_batch, 0))
     assert abs(loss_on - loss_off) > 1e-4 * abs(loss_off)
 
 
@@ -95,12 +82,12 @@ def _first_step(cache, batch, *overrides: str) -> tuple[dict, dict, dict, float]
 
 
 @pytest.mark.parametrize("optimizer", ["adam", "adamw"])
-def test_weight_decay_reaches_the_optimiser_as_the_optimiser_applies_it(cache, batch, optimizer):
+def test_weight_decay_reaches_the_optimiser_as_the_optimiser_applies_it(motion_cache, crop_batch, optimizer):
     """A first Adam step is p - lr * g / (|g| + eps): with decay lambda, Adam's L2 adds
     lambda * p to g, AdamW first shrinks p by lr * lambda (the paper's Adam; AGRoL's AdamW)."""
     decay, eps = 0.1, 1e-8
-    before, grads, plain, lr = _first_step(cache, batch, f"train.optim.optimizer={optimizer}")
-    _, grads_again, decayed, _ = _first_step(cache, batch, f"train.optim.optimizer={optimizer}",
+    before, grads, plain, lr = _first_step(motion_cache, crop_batch, f"train.optim.optimizer={optimizer}")
+    _, grads_again, decayed, _ = _first_step(motion_cache, crop_batch, f"train.optim.optimizer={optimizer}",
                                              f"train.optim.weight_decay={decay}")
     moved = 0
     for name, g in grads.items():
