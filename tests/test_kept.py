@@ -4,6 +4,7 @@ whose runs/ is empty, from the few kB of each trial committed under results/swee
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -134,3 +135,14 @@ def test_table_with_no_source_reads_runs_then_the_kept_trials(sweep_runs, tmp_pa
     assert tables.default_source("table5") == str(tables.RESULTS_DIR)  # the notebook shows the committed table
     monkeypatch.setattr(tables, "SWEEP_RUNS", sweep_runs.parent)  # and with the runs still there: once each
     assert len(tables.table_records("table5")) == 8 and tables.build("table5").to_csv() == expected
+
+
+def test_an_evaluate_trials_val_folder_is_kept_too(sweep_runs, tmp_path):
+    """Tables 3 and 4 score val and test into folders of their own (``table --split val``)."""
+    record = tables.table_records("table5", sweep_runs)[0]
+    folder = Path(record["folder"])
+    (folder / "val").mkdir()
+    (folder / "val" / "per_take.json").write_text((folder / "test" / "per_take.json").read_text())
+    record["metrics"]["val"] = record["metrics"]["test"]
+    (written,) = kept.keep([record], root=tmp_path / "kept")
+    assert (written / "val" / "per_take.json").is_file() and (written / "test" / "per_take.json").is_file()

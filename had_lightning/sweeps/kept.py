@@ -52,8 +52,9 @@ def keep(records: Iterable[dict], root: Path | None = None) -> list[Path]:
             continue
         if not (source / TRIAL_FILES[0]).is_file():
             raise FileNotFoundError(f"no {TRIAL_FILES[0]} in {source}: its trial folder is gone")
-        names = list(TRIAL_FILES) + [f"{split}/{name}" for split in record.get("metrics", {}) if split != "val"
-                                     for name in SPLIT_FILES]
+        # every split the record scored (an evaluate trial tests val into val/ too; a train
+        # trial's val numbers are its history, and it has no val/ folder)
+        names = list(TRIAL_FILES) + [f"{split}/{name}" for split in record.get("metrics", {}) for name in SPLIT_FILES]
         for name in names:
             if (source / name).is_file():
                 (dest / name).parent.mkdir(parents=True, exist_ok=True)
