@@ -1,7 +1,7 @@
-"""A sweep's results kept in the repository: the few kB of each trial folder the tables read.
+"""A sweep's results kept in the repository: the small files of each trial folder the tables read.
 
 A trial folder (``runs/sweeps/SWEEP/<row>-seed<S>-<hash>/``) holds checkpoints (MBs) and
-what Tables 2-5 are built from (kB): its ``trial.json``, its val history and config, and
+what Tables 2-5 are built from (70-460 kB here): its ``trial.json``, its val history and config, and
 each tested split's metrics and per-take values (the paired claims need those). ``runs/`` is
 not committed, so a fresh checkout has none of them, and a table remade there would lose
 every trial of an earlier working stretch. ``table NAME --keep`` copies the light files of
