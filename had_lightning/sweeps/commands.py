@@ -62,11 +62,20 @@ def summary(study) -> str:
 
 def _table(args: argparse.Namespace) -> int:
     from .claims import claims_markdown
-    from .tables import build
+    from .kept import KEPT_ROOT, keep
+    from .tables import BUILDERS, build, table_records
 
+    if args.keep and args.name == "table1":
+        print("error: --keep keeps sweep trials (tables 2-5); Table 1's runs are test --out folders",
+              file=sys.stderr)
+        return 2
     source = args.runs or args.study
     try:
-        table = build(args.name, source, split=args.split, study_name=args.study_name)
+        if args.keep:  # --keep: the records the table is built from are the ones kept, read once
+            records = table_records(args.name, source, args.study_name)
+            table = BUILDERS[args.name](records, args.split)
+        else:
+            table = build(args.name, source, split=args.split, study_name=args.study_name)
     except (FileNotFoundError, ValueError, KeyError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -78,25 +87,12 @@ def _table(args: argparse.Namespace) -> int:
         md, csv = table.write(args.out)
         print(f"-> {md}, {csv}")
     if args.keep:
-        return _keep(args)
-    return 0
-
-
-def _keep(args: argparse.Namespace) -> int:
-    """``table --keep``: the light files of the table's trials into results/sweeps (kept.py)."""
-    from .kept import KEPT_ROOT, keep
-    from .tables import table_records
-
-    if args.name == "table1":
-        print("error: --keep keeps sweep trials (tables 2-5); Table 1's runs are test --out folders",
-              file=sys.stderr)
-        return 2
-    try:
-        kept = keep(table_records(args.name, args.runs or args.study, args.study_name))
-    except FileNotFoundError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    print(f"kept {len(kept)} trial(s) under {KEPT_ROOT}")
+        try:
+            kept = keep(records)
+        except FileNotFoundError as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 2
+        print(f"kept {len(kept)} trial(s) under {KEPT_ROOT}")
     return 0
 
 

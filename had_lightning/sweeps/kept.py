@@ -4,10 +4,10 @@ A trial folder (``runs/sweeps/SWEEP/<row>-seed<S>-<hash>/``) holds checkpoints (
 what Tables 2-5 are built from (70-460 kB here): its ``trial.json``, its val history and config, and
 each tested split's metrics and per-take values (the paired claims need those). ``runs/`` is
 not committed, so a fresh checkout has none of them, and a table remade there would lose
-every trial of an earlier working stretch. ``table NAME --keep`` copies the light files of
-the trials the table was built from to ``results/sweeps/SWEEP/<trial>/``
-(:data:`KEPT_ROOT`), where ``table NAME`` finds them again beside ``runs/sweeps``; a trial
-in both counts once (the one under ``runs/``).
+every trial of an earlier working stretch. ``sweep ... --keep`` copies the light files of each
+trial as it finishes, ``table NAME --keep`` those of the trials a table was built from, to
+``results/sweeps/SWEEP/<trial>/`` (:data:`KEPT_ROOT`), where ``table NAME`` finds them again
+beside ``runs/sweeps``; a trial in both counts once (the one under ``runs/``).
 
 Imports neither torch nor Lightning.
 """
